@@ -1,0 +1,105 @@
+"""Scripted pursuers: the Theorem 1 feedback law and the paper's baselines (Sec. 6.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from policies.base import PolicyBase
+from pursuit_env.game import partition
+from pursuit_env.game.kinematics import twist_to_wheel_speeds
+from pursuit_env.params import GameParams
+
+
+def feedback_wheel_speeds(
+    reduced_state: np.ndarray, params: GameParams, dt: float, dispersal_sign: np.ndarray | float = 1.0
+) -> np.ndarray:
+    """Theorem 1 / Table 1 as a sampled-data law, vectorized over states (..., 2) -> wheel speeds (..., 2).
+
+    R_S: drive straight at Vp (backward for an evader behind, y < 0). R_R: rotate in place at Vp/b towards
+    the evader (front or back, whichever Table 1's mirror image says); where the angle still needed to put
+    the evader on the axis is less than one step of full rotation, rotate by exactly that angle and drive
+    with what Eq. 3 leaves (|nu| = Vp - b|omega|): the universal surface is a sliding surface and a plain
+    bang-bang law chatters around it (ERRATA). ``dispersal_sign`` (+1 front, -1 back) chooses the side for
+    states on the dispersal surface y = 0, where the caller randomizes.
+    """
+    q = np.asarray(reduced_state, dtype=float)
+    folded, sx, sy = partition.fold_to_first_quadrant(q)
+    sy = np.where(q[..., 1] == 0, np.asarray(dispersal_sign, dtype=float), sy)
+    region = partition.classify(q, params)
+    needed = np.arctan2(folded[..., 0], folded[..., 1])
+    full = params.omega_max
+    turn = np.where(needed < full * dt, needed / dt, full)
+    drive = params.v_pursuer - params.b * turn
+    rotate = region == partition.REGION_ROTATE
+    omega = np.where(rotate, -sx * sy * turn, 0.0)
+    nu = np.where(rotate, sy * drive, sy * params.v_pursuer)
+    return twist_to_wheel_speeds(nu, omega, params.b)
+
+
+class FeedbackPursuer(PolicyBase):
+    """Theorem 1 applied to the true reduced state (the paper's optimal feedback law, Table 1).
+
+    On the dispersal surface it draws the side (front/back) from the env's RNG each step (Sec. 3's
+    instantaneous mixed strategy).
+    """
+
+    observation_kind = "state"
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        q = np.asarray(observation, dtype=float)
+        sign = 1.0
+        if q[1] == 0.0:
+            sign = 1.0 if self.rng.random() < 0.5 else -1.0
+        return feedback_wheel_speeds(q, self.params, self.dt, sign)
+
+
+class OpenLoopPursuer(PolicyBase):
+    """Sec. 6.1's baseline: plan the optimal controls once, for the initial state against an optimal
+    evader, then replay them with no feedback (after the plan ends it keeps its last control)."""
+
+    observation_kind = "state"
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        super().reset(params, rng, dt)
+        self._plan: np.ndarray | None = None
+        self._step = 0
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        if self._plan is None:
+            from policies.evaders import OptimalEvader
+            from pursuit_env.game.simulate import simulate
+
+            start = np.asarray(observation, dtype=float)
+            seed = int(self.rng.integers(2**63))
+            episode = simulate(
+                FeedbackPursuer(),
+                OptimalEvader(),
+                start,
+                params=self.params,
+                dt=self.dt,
+                seed=seed,
+                max_time=60.0,
+            )
+            self._plan = episode.wheel_speeds
+        k = min(self._step, len(self._plan) - 1)
+        self._step += 1
+        return self._plan[k].copy()
+
+
+class PurePursuitPursuer(PolicyBase):
+    """The leader-follower baseline: turn towards the evader (proportional, gain ``gain`` 1/s) and drive
+    forward with what Eq. 3 leaves. It never drives backward and knows nothing of the partition."""
+
+    observation_kind = "state"
+
+    def __init__(self, gain: float = 3.0) -> None:
+        if not (np.isfinite(gain) and gain > 0):
+            raise ValueError(f"PurePursuitPursuer: gain must be positive, got {gain!r}")
+        self.gain = float(gain)
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        x, y = np.asarray(observation, dtype=float)
+        phi = np.arctan2(x, y)
+        omega = -np.clip(self.gain * phi, -self.params.omega_max, self.params.omega_max)
+        nu = self.params.v_pursuer - self.params.b * abs(omega)
+        return twist_to_wheel_speeds(nu, omega, self.params.b)

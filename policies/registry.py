@@ -1,0 +1,106 @@
+"""Policies by name, as the CLI, the benchmarks and the envs spell them (``NAME[:ARG]``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from policies import evaders, pursuers
+
+
+def _visual(camera: str) -> Callable[[str | None], Any]:
+    def make(arg: str | None) -> Any:
+        from policies.visual import VisualPursuer
+
+        return VisualPursuer(camera=camera) if arg is None else VisualPursuer(camera=camera, estimator=arg)
+
+    return make
+
+
+def _model_evader(arg: str | None) -> Any:
+    if not arg:
+        raise ValueError("evader 'model' needs a path: model:PATH")
+    from policies.learned import LearnedEvader
+
+    return LearnedEvader(arg)
+
+
+def _model_pursuer(arg: str | None) -> Any:
+    if not arg:
+        raise ValueError("pursuer 'model' needs a path: model:PATH")
+    from policies.learned import LearnedPursuer
+
+    return LearnedPursuer(arg)
+
+
+def _no_arg(cls: type) -> Callable[[str | None], Any]:
+    def make(arg: str | None) -> Any:
+        if arg is not None:
+            raise ValueError(f"{cls.__name__} takes no argument, got {arg!r}")
+        return cls()
+
+    return make
+
+
+def _straight(arg: str | None) -> Any:
+    try:
+        heading = float(arg) if arg is not None else 0.0
+    except ValueError as err:
+        raise ValueError(f"straight:HEADING needs a number in radians, got {arg!r}") from err
+    return evaders.StraightLineEvader(heading)
+
+
+PURSUERS: dict[str, Callable[[str | None], Any]] = {
+    "feedback": _no_arg(pursuers.FeedbackPursuer),
+    "open-loop": _no_arg(pursuers.OpenLoopPursuer),
+    "pure-pursuit": _no_arg(pursuers.PurePursuitPursuer),
+    "visual-conventional": _visual("conventional"),
+    "visual-omni": _visual("omnidirectional"),
+    "model": _model_pursuer,
+}
+
+EVADERS: dict[str, Callable[[str | None], Any]] = {
+    "optimal": _no_arg(evaders.OptimalEvader),
+    "random": _no_arg(evaders.RandomEvader),
+    "straight": _straight,
+    "dispersal-juke": _no_arg(evaders.DispersalJukeEvader),
+    "universal-juke": _no_arg(evaders.UniversalJukeEvader),
+    "barrier-hugger": _no_arg(evaders.BarrierHuggerEvader),
+    "unpredictable": _no_arg(evaders.UnpredictableEvader),
+    "model": _model_evader,
+}
+
+SCRIPTED_EVADERS = (
+    "optimal",
+    "unpredictable",
+    "random",
+    "straight",
+    "dispersal-juke",
+    "universal-juke",
+    "barrier-hugger",
+)
+
+
+def _split(spec: str) -> tuple[str, str | None]:
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"a policy spec must be a non-empty string, got {spec!r}")
+    name, sep, arg = spec.partition(":")
+    return name, (arg if sep else None)
+
+
+def make_pursuer(spec: str) -> Any:
+    """A pursuer from ``NAME[:ARG]``: feedback, open-loop, pure-pursuit, visual-conventional, visual-omni,
+    model:PATH."""
+    name, arg = _split(spec)
+    if name not in PURSUERS:
+        raise ValueError(f"unknown pursuer {name!r}; choose from {sorted(PURSUERS)}")
+    return PURSUERS[name](arg)
+
+
+def make_evader(spec: str) -> Any:
+    """An evader from ``NAME[:ARG]``: optimal, random, straight:HEADING, dispersal-juke, universal-juke,
+    barrier-hugger, model:PATH."""
+    name, arg = _split(spec)
+    if name not in EVADERS:
+        raise ValueError(f"unknown evader {name!r}; choose from {sorted(EVADERS)}")
+    return EVADERS[name](arg)

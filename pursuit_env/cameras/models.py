@@ -1,0 +1,326 @@
+"""Pursuer cameras: a forward-looking pinhole and an upward-looking catadioptric (Sec. 4, Fig. 3).
+
+Frames follow docs/conventions.md. A camera rides on the pursuer at `mount_offset` metres ahead of its
+centre along the heading, `height_above_ground` metres up, with its optical axis along the heading (the
+omnidirectional camera's mirror axis points up). A point's bearing `t` is its top-view angle from the
+heading, positive to the camera's right (same sense as the reduced-space phi of Eq. 4).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+DEFAULT_HALF_FOV = math.radians(65.0)
+"""Default horizontal half field of view; above S = acos(Ve/Vp) = 60 deg for default params (Theorem 2)."""
+NARROW_HALF_FOV = math.radians(40.0)
+"""Half field of view of the `narrow` preset (below S: Theorem 2 does not apply)."""
+DEFAULT_CAMERA_HEIGHT = 0.5
+"""Camera height above the ground (m); the default marker pattern is centred at the same height."""
+
+
+def _check_positive_int(name: str, value: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
+def _check_finite(name: str, value: float) -> None:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating))
+        or not math.isfinite(value)
+    ):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+
+
+def _as_points(points: np.ndarray, name: str = "points") -> np.ndarray:
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., 3), got {arr.shape}")
+    return arr
+
+
+def _as_pixels(pixels: np.ndarray) -> np.ndarray:
+    arr = np.asarray(pixels, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 2:
+        raise ValueError(f"pixels must have shape (..., 2), got {arr.shape}")
+    return arr
+
+
+def _as_pose(pursuer_pose: np.ndarray) -> np.ndarray:
+    pose = np.asarray(pursuer_pose, dtype=float)
+    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+        raise ValueError(f"pursuer_pose must be a finite (xp, yp, theta), got {pursuer_pose!r}")
+    return pose
+
+
+def world_to_heading_frame(
+    points_world: np.ndarray, pursuer_pose: np.ndarray, mount_offset: float, height_above_ground: float
+) -> np.ndarray:
+    """World points (..., 3) -> (right, forward, up) about the camera centre (Eq. 1's reduced frame, lifted).
+
+    right = dx sin(theta) - dy cos(theta), forward = dx cos(theta) + dy sin(theta) with (dx, dy) measured
+    from the camera centre, which sits `mount_offset` ahead of the pursuer; up = z - height_above_ground.
+    """
+    P = _as_points(points_world, "points_world")
+    xp, yp, theta = _as_pose(pursuer_pose)
+    c, s = math.cos(theta), math.sin(theta)
+    dx = P[..., 0] - (xp + mount_offset * c)
+    dy = P[..., 1] - (yp + mount_offset * s)
+    return np.stack((dx * s - dy * c, dx * c + dy * s, P[..., 2] - height_above_ground), axis=-1)
+
+
+class CameraObservation(NamedTuple):
+    """Projection of world points into one camera: pixels (..., 2) (NaN where not projectable), true
+    top-view bearings (...,) and the visibility mask (...,)."""
+
+    pixels: np.ndarray
+    bearings: np.ndarray
+    visible: np.ndarray
+
+
+class Camera(Protocol):
+    """What the renderer and the detector need from a camera model."""
+
+    width: int
+    height: int
+    height_above_ground: float
+    mount_offset: float
+
+    def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray: ...
+
+    def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def bearing(self, points_cam: np.ndarray) -> np.ndarray: ...
+
+    def pixel_scale(self, points_cam: np.ndarray) -> np.ndarray: ...
+
+    def pixel_to_bearing(self, pixels: np.ndarray) -> np.ndarray: ...
+
+
+def observe(camera: Camera, points_world: np.ndarray, pursuer_pose: np.ndarray) -> CameraObservation:
+    """Project world points seen by `camera` on a pursuer at (xp, yp, theta): pixels, bearings, visibility."""
+    P = camera.to_camera_frame(points_world, pursuer_pose)
+    pixels, visible = camera.project(P)
+    return CameraObservation(pixels, camera.bearing(P), visible)
+
+
+def _inside_image(u: np.ndarray, v: np.ndarray, width: int, height: int) -> np.ndarray:
+    # Pixel (i, j) covers [i - 0.5, i + 0.5): the image spans [-0.5, width - 0.5).
+    return (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """Conventional camera looking along the heading (Fig. 3b).
+
+    Camera frame: X_c right, Y_c up, Z_c forward; `u = u0 + fx X_c/Z_c`, `v = v0 - fy Y_c/Z_c`.
+    Left as None, fx follows from DEFAULT_HALF_FOV, fy = fx, and (u0, v0) is the image centre
+    ((width - 1)/2, (height - 1)/2), pixel centres being at integer coordinates.
+    """
+
+    width: int = 640
+    height: int = 480
+    fx: float | None = None
+    fy: float | None = None
+    u0: float | None = None
+    v0: float | None = None
+    height_above_ground: float = DEFAULT_CAMERA_HEIGHT
+    mount_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_positive_int("PinholeCamera.width", self.width)
+        _check_positive_int("PinholeCamera.height", self.height)
+        if self.fx is None:
+            object.__setattr__(self, "fx", 0.5 * self.width / math.tan(DEFAULT_HALF_FOV))
+        if self.fy is None:
+            object.__setattr__(self, "fy", self.fx)
+        if self.u0 is None:
+            object.__setattr__(self, "u0", 0.5 * (self.width - 1))
+        if self.v0 is None:
+            object.__setattr__(self, "v0", 0.5 * (self.height - 1))
+        for name in ("fx", "fy", "u0", "v0", "height_above_ground", "mount_offset"):
+            _check_finite(f"PinholeCamera.{name}", getattr(self, name))
+        if self.fx <= 0 or self.fy <= 0:
+            raise ValueError(f"PinholeCamera.fx and fy must be positive, got fx={self.fx}, fy={self.fy}")
+        if not -0.5 <= self.u0 < self.width - 0.5 or not -0.5 <= self.v0 < self.height - 0.5:
+            raise ValueError(f"PinholeCamera principal point ({self.u0}, {self.v0}) lies outside the image")
+
+    @classmethod
+    def from_half_fov(
+        cls,
+        half_fov: float,
+        *,
+        width: int = 640,
+        height: int = 480,
+        height_above_ground: float = DEFAULT_CAMERA_HEIGHT,
+        mount_offset: float = 0.0,
+    ) -> PinholeCamera:
+        """Camera whose image spans +-half_fov (rad) horizontally about the centred principal point."""
+        _check_finite("half_fov", half_fov)
+        if not 0.0 < half_fov < math.pi / 2:
+            raise ValueError(f"half_fov must lie in (0, pi/2) rad for a pinhole camera, got {half_fov!r}")
+        _check_positive_int("width", width)
+        fx = 0.5 * width / math.tan(half_fov)
+        return cls(width, height, fx, fx, None, None, height_above_ground, mount_offset)
+
+    @classmethod
+    def default(cls, **kwargs: float) -> PinholeCamera:
+        """Preset with half-FOV 65 deg > S = 60 deg (default params): Theorem 2 keeps the evader in view."""
+        return cls.from_half_fov(DEFAULT_HALF_FOV, **kwargs)
+
+    @classmethod
+    def narrow(cls, **kwargs: float) -> PinholeCamera:
+        """Preset with half-FOV 40 deg < S: the evader can leave the image (Sec. 5)."""
+        return cls.from_half_fov(NARROW_HALF_FOV, **kwargs)
+
+    @property
+    def half_fov(self) -> float:
+        """Horizontal half field of view (rad): the smaller angle to the left or right image edge."""
+        return math.atan(min(self.u0 + 0.5, self.width - 0.5 - self.u0) / self.fx)
+
+    def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray:
+        """World points (..., 3) -> camera frame (X_c right, Y_c up, Z_c forward)."""
+        H = world_to_heading_frame(points_world, pursuer_pose, self.mount_offset, self.height_above_ground)
+        return H[..., [0, 2, 1]]
+
+    def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame points (..., 3) -> pixels (..., 2), visibility (Z_c > 0 and inside the image)."""
+        P = _as_points(points_cam, "points_cam")
+        Z = P[..., 2]
+        front = Z > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(front, 1.0 / Z, np.nan)
+        u = self.u0 + self.fx * P[..., 0] * inv
+        v = self.v0 - self.fy * P[..., 1] * inv
+        return np.stack((u, v), axis=-1), front & _inside_image(u, v, self.width, self.height)
+
+    def bearing(self, points_cam: np.ndarray) -> np.ndarray:
+        """Top-view bearing t = atan2(X_c, Z_c) of camera-frame points."""
+        P = _as_points(points_cam, "points_cam")
+        return np.arctan2(P[..., 0], P[..., 2])
+
+    def pixel_scale(self, points_cam: np.ndarray) -> np.ndarray:
+        """Pixels per metre of a small object at each point (fx / depth)."""
+        P = _as_points(points_cam, "points_cam")
+        with np.errstate(divide="ignore"):
+            return self.fx / np.abs(P[..., 2])
+
+    def normalized_coordinate(self, u: np.ndarray) -> np.ndarray:
+        """u_n = (u - u0)/fx (Eq. 23); equals tan(t) for a point at bearing t."""
+        return (np.asarray(u, dtype=float) - self.u0) / self.fx
+
+    def column_to_bearing(self, u: np.ndarray) -> np.ndarray:
+        """Bearing t = atan(u_n) of image column u (Eq. 23)."""
+        return np.arctan(self.normalized_coordinate(u))
+
+    def pixel_to_bearing(self, pixels: np.ndarray) -> np.ndarray:
+        """Bearings of pixels (..., 2); only the column matters (Eq. 23)."""
+        return self.column_to_bearing(_as_pixels(pixels)[..., 0])
+
+    def projective_1d(self, pixels: np.ndarray) -> np.ndarray:
+        """1D projective points [u_n, 1] (Eq. 23; ERRATA: not [u_n, 0]) of pixels (..., 2)."""
+        un = self.normalized_coordinate(_as_pixels(pixels)[..., 0])
+        return np.stack((un, np.ones_like(un)), axis=-1)
+
+
+@dataclass(frozen=True)
+class OmnidirectionalCamera:
+    """Upward-looking central catadioptric camera, unified sphere model (Geyer-Daniilidis; Fig. 3a).
+
+    Mirror frame: x_m right, y_m forward, z_m up. P -> p = P/|P| -> m = (p_x, p_y)/(p_z + xi) ->
+    `u = u0 + gamma m_x`, `v = v0 - gamma m_y` (forward is up in the image). Elevation asin(p_z) must lie in
+    [min_elevation, max_elevation] (the mirror's range) for a point to be visible. With gamma left as None,
+    the lowest visible elevation (the mirror's outer rim) is fitted 2 px inside the image.
+    """
+
+    width: int = 640
+    height: int = 480
+    xi: float = 1.0
+    gamma: float | None = None
+    u0: float | None = None
+    v0: float | None = None
+    height_above_ground: float = DEFAULT_CAMERA_HEIGHT
+    mount_offset: float = 0.0
+    min_elevation: float = math.radians(-30.0)
+    max_elevation: float = math.radians(45.0)
+
+    def __post_init__(self) -> None:
+        _check_positive_int("OmnidirectionalCamera.width", self.width)
+        _check_positive_int("OmnidirectionalCamera.height", self.height)
+        for name in ("xi", "min_elevation", "max_elevation"):
+            _check_finite(f"OmnidirectionalCamera.{name}", getattr(self, name))
+        if self.xi <= 0:
+            raise ValueError(f"OmnidirectionalCamera.xi must be positive, got {self.xi!r}")
+        if not -math.asin(min(self.xi, 1.0)) < self.min_elevation < self.max_elevation <= math.pi / 2:
+            raise ValueError(
+                "OmnidirectionalCamera elevations must satisfy -asin(min(xi, 1)) < min_elevation < "
+                f"max_elevation <= pi/2, got {self.min_elevation!r}, {self.max_elevation!r} (xi={self.xi})"
+            )
+        if self.u0 is None:
+            object.__setattr__(self, "u0", 0.5 * (self.width - 1))
+        if self.v0 is None:
+            object.__setattr__(self, "v0", 0.5 * (self.height - 1))
+        for name in ("u0", "v0", "height_above_ground", "mount_offset"):
+            _check_finite(f"OmnidirectionalCamera.{name}", getattr(self, name))
+        if not -0.5 <= self.u0 < self.width - 0.5 or not -0.5 <= self.v0 < self.height - 0.5:
+            raise ValueError(f"OmnidirectionalCamera centre ({self.u0}, {self.v0}) lies outside the image")
+        if self.gamma is None:
+            room = min(self.u0 + 0.5, self.width - 0.5 - self.u0, self.v0 + 0.5, self.height - 0.5 - self.v0)
+            if room <= 2.0:
+                raise ValueError("OmnidirectionalCamera image too small to fit the mirror rim")
+            object.__setattr__(
+                self, "gamma", (room - 2.0) / float(self.radius_at_elevation(self.min_elevation))
+            )
+        _check_finite("OmnidirectionalCamera.gamma", self.gamma)
+        if self.gamma <= 0:
+            raise ValueError(f"OmnidirectionalCamera.gamma must be positive, got {self.gamma!r}")
+
+    def radius_at_elevation(self, elevation: np.ndarray) -> np.ndarray:
+        """Normalized image radius |m| = cos(e)/(sin(e) + xi) of elevation e (times gamma for pixels)."""
+        e = np.asarray(elevation, dtype=float)
+        return np.cos(e) / (np.sin(e) + self.xi)
+
+    def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray:
+        """World points (..., 3) -> mirror frame (x_m right, y_m forward, z_m up)."""
+        return world_to_heading_frame(points_world, pursuer_pose, self.mount_offset, self.height_above_ground)
+
+    def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mirror-frame points (..., 3) -> pixels (..., 2), visibility (elevation in the mirror's range)."""
+        P = _as_points(points_cam, "points_cam")
+        norm = np.sqrt(np.einsum("...i,...i->...", P, P))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pz = P[..., 2] / norm
+            k = self.gamma / (norm * (pz + self.xi))
+        ok = (norm > 0.0) & (pz + self.xi > 0.0)
+        k = np.where(ok, k, np.nan)
+        u = self.u0 + k * P[..., 0]
+        v = self.v0 - k * P[..., 1]
+        sin_lo, sin_hi = math.sin(self.min_elevation), math.sin(self.max_elevation)
+        visible = ok & (pz >= sin_lo) & (pz <= sin_hi) & _inside_image(u, v, self.width, self.height)
+        return np.stack((u, v), axis=-1), visible
+
+    def bearing(self, points_cam: np.ndarray) -> np.ndarray:
+        """Top-view bearing t = atan2(x_m, y_m) of mirror-frame points."""
+        P = _as_points(points_cam, "points_cam")
+        return np.arctan2(P[..., 0], P[..., 1])
+
+    def pixel_scale(self, points_cam: np.ndarray) -> np.ndarray:
+        """Pixels per metre of a small object at each point (tangential scale gamma/((p_z + xi)|P|))."""
+        P = _as_points(points_cam, "points_cam")
+        norm = np.sqrt(np.einsum("...i,...i->...", P, P))
+        with np.errstate(divide="ignore"):
+            return self.gamma / (P[..., 2] + self.xi * norm)
+
+    def pixel_to_bearing(self, pixels: np.ndarray) -> np.ndarray:
+        """Bearing t = atan2(u - u0, -(v - v0)) of pixels (..., 2)."""
+        px = _as_pixels(pixels)
+        return np.arctan2(px[..., 0] - self.u0, self.v0 - px[..., 1])
+
+    def projective_1d(self, pixels: np.ndarray) -> np.ndarray:
+        """1D projective points [sin t, cos t] of pixels (..., 2) (Sec. 4, Fig. 3a)."""
+        t = self.pixel_to_bearing(pixels)
+        return np.stack((np.sin(t), np.cos(t)), axis=-1)

@@ -1,0 +1,168 @@
+"""Kinematics of the game (paper Sec. 2, Eqs. 1-3): frames, reduced dynamics and exact zero-order-hold steps.
+
+All functions are vectorized over leading axes. Frames follow docs/conventions.md: the pursuer pose is
+``(xp, yp, theta)`` with theta CCW from world +x; the reduced frame has +y along the heading, +x to the right.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pursuit_env.params import GameParams
+
+ArrayLike = np.ndarray | tuple | list | float
+
+
+def world_to_reduced(pursuer_pose: ArrayLike, evader_position: ArrayLike) -> np.ndarray:
+    """Eq. 1: the evader's reduced-space state (x, y) from world poses; shapes (..., 3) and (..., 2)."""
+    pose = np.asarray(pursuer_pose, dtype=float)
+    e = np.asarray(evader_position, dtype=float)
+    dx = e[..., 0] - pose[..., 0]
+    dy = e[..., 1] - pose[..., 1]
+    s, c = np.sin(pose[..., 2]), np.cos(pose[..., 2])
+    return np.stack([dx * s - dy * c, dx * c + dy * s], axis=-1)
+
+
+def reduced_to_world(pursuer_pose: ArrayLike, reduced_state: ArrayLike) -> np.ndarray:
+    """Inverse of Eq. 1: the evader's world position from the pursuer pose and the reduced state."""
+    pose = np.asarray(pursuer_pose, dtype=float)
+    q = np.asarray(reduced_state, dtype=float)
+    return pose[..., :2] + reduced_vector_to_world(pose[..., 2], q)
+
+
+def reduced_vector_to_world(theta: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """Rotate a reduced-frame vector (x right, y forward) into the world frame for heading theta."""
+    th = np.asarray(theta, dtype=float)
+    v = np.asarray(vector, dtype=float)
+    s, c = np.sin(th), np.cos(th)
+    return np.stack([v[..., 0] * s + v[..., 1] * c, -v[..., 0] * c + v[..., 1] * s], axis=-1)
+
+
+def world_vector_to_reduced(theta: ArrayLike, vector: ArrayLike) -> np.ndarray:
+    """Rotate a world vector into the reduced frame of a pursuer with heading theta (linear part of Eq. 1)."""
+    th = np.asarray(theta, dtype=float)
+    v = np.asarray(vector, dtype=float)
+    s, c = np.sin(th), np.cos(th)
+    return np.stack([v[..., 0] * s - v[..., 1] * c, v[..., 0] * c + v[..., 1] * s], axis=-1)
+
+
+def to_polar(reduced_state: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4: (r, phi) with phi = atan2(x, y) measured from the heading, positive to the right."""
+    q = np.asarray(reduced_state, dtype=float)
+    return np.hypot(q[..., 0], q[..., 1]), np.arctan2(q[..., 0], q[..., 1])
+
+
+def from_polar(r: ArrayLike, phi: ArrayLike) -> np.ndarray:
+    """Inverse of Eq. 4: x = r sin(phi), y = r cos(phi)."""
+    r = np.asarray(r, dtype=float)
+    phi = np.asarray(phi, dtype=float)
+    return np.stack([r * np.sin(phi), r * np.cos(phi)], axis=-1)
+
+
+def wheel_speeds_to_twist(wheel_speeds: ArrayLike, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 3: translational speed nu = (u1+u2)/2 and angular speed omega = (u2-u1)/(2b)."""
+    u = np.asarray(wheel_speeds, dtype=float)
+    return 0.5 * (u[..., 0] + u[..., 1]), (u[..., 1] - u[..., 0]) / (2.0 * b)
+
+
+def twist_to_wheel_speeds(nu: ArrayLike, omega: ArrayLike, b: float) -> np.ndarray:
+    """Inverse of Eq. 3: u1 = nu - b*omega (left), u2 = nu + b*omega (right)."""
+    nu = np.asarray(nu, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    return np.stack([nu - b * omega, nu + b * omega], axis=-1)
+
+
+def control_is_feasible(wheel_speeds: ArrayLike, params: GameParams, tol: float = 1e-12) -> np.ndarray:
+    """The DDR control constraint: |u1|, |u2| <= Vp, equivalently |omega| <= (Vp - |nu|)/b (Eq. 3)."""
+    u = np.asarray(wheel_speeds, dtype=float)
+    return np.all(np.abs(u) <= params.v_pursuer * (1.0 + tol), axis=-1)
+
+
+def reduced_dynamics(
+    reduced_state: ArrayLike, wheel_speeds: ArrayLike, evader_velocity: ArrayLike, params: GameParams
+) -> np.ndarray:
+    """Eq. 2: d/dt (x, y) for wheel speeds (u1, u2) and the evader's velocity in the reduced frame.
+
+    The evader's velocity (v1 sin v2, v1 cos v2) is passed as a reduced-frame vector.
+    """
+    q = np.asarray(reduced_state, dtype=float)
+    v = np.asarray(evader_velocity, dtype=float)
+    nu, omega = wheel_speeds_to_twist(wheel_speeds, params.b)
+    return np.stack([omega * q[..., 1] + v[..., 0], -omega * q[..., 0] - nu + v[..., 1]], axis=-1)
+
+
+def ddr_pose_after(pursuer_pose: ArrayLike, nu: ArrayLike, omega: ArrayLike, t: ArrayLike) -> np.ndarray:
+    """Exact pose of a DDR after time t at constant (nu, omega): an arc, a segment or a rotation in place.
+
+    The chord is nu*t*sinc(omega*t/2) along theta + omega*t/2, which is exact and stable as omega -> 0.
+    """
+    pose = np.asarray(pursuer_pose, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    t = np.asarray(t, dtype=float)
+    half = 0.5 * omega * t
+    chord = nu * t * np.sinc(half / np.pi)
+    mid = pose[..., 2] + half
+    return np.stack(
+        [pose[..., 0] + chord * np.cos(mid), pose[..., 1] + chord * np.sin(mid), pose[..., 2] + 2.0 * half],
+        axis=-1,
+    )
+
+
+def evader_position_after(evader_position: ArrayLike, velocity_world: ArrayLike, t: ArrayLike) -> np.ndarray:
+    """Exact evader position after time t at a constant world velocity (a straight segment)."""
+    e = np.asarray(evader_position, dtype=float)
+    v = np.asarray(velocity_world, dtype=float)
+    return e + v * np.asarray(t, dtype=float)[..., None]
+
+
+def first_capture_time(
+    pursuer_pose: ArrayLike,
+    nu: ArrayLike,
+    omega: ArrayLike,
+    evader_position: ArrayLike,
+    velocity_world: ArrayLike,
+    dt: float,
+    l: float,
+    *,
+    samples: int = 16,
+    iterations: int = 60,
+) -> np.ndarray:
+    """First time in (0, dt] at which the distance drops to l during a zero-order-hold step, else NaN.
+
+    The distance along the exact arc/segment motion is sampled at ``samples`` points and the first
+    bracketing interval is bisected to machine precision, so the capture time is the continuous-time
+    crossing, not a multiple of dt. (A dip below l and back between two samples, 1/16 of a step apart,
+    is missed; at the game's speeds it would be shallower than 1e-6 m.) Vectorized over leading axes.
+    """
+    pose = np.asarray(pursuer_pose, dtype=float)
+    e0 = np.asarray(evader_position, dtype=float)
+    ve = np.asarray(velocity_world, dtype=float)
+    nu = np.broadcast_to(np.asarray(nu, dtype=float), pose.shape[:-1])
+    omega = np.broadcast_to(np.asarray(omega, dtype=float), pose.shape[:-1])
+
+    def distance(t: np.ndarray) -> np.ndarray:
+        p = ddr_pose_after(pose[..., None, :], nu[..., None], omega[..., None], t)
+        e = e0[..., None, :] + ve[..., None, :] * t[..., None]
+        return np.hypot(e[..., 0] - p[..., 0], e[..., 1] - p[..., 1])
+
+    ts = np.linspace(0.0, dt, samples + 1)
+    d = distance(np.broadcast_to(ts, pose.shape[:-1] + ts.shape))
+    below = d < l
+    below[..., 0] = False
+    hit = below.any(axis=-1)
+    k = np.argmax(below, axis=-1)
+    lo = np.where(hit, ts[np.maximum(k - 1, 0)], np.nan)
+    hi = np.where(hit, ts[k], np.nan)
+    already = d[..., 0] < l
+    lo = np.where(already, 0.0, lo)
+    hi = np.where(already, 0.0, hi)
+    if not np.any(hit & ~already):
+        return hi
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        dm = distance(np.nan_to_num(mid)[..., None])[..., 0]
+        inside = dm < l
+        hi = np.where(inside, mid, hi)
+        lo = np.where(inside, lo, mid)
+    return hi

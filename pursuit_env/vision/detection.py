@@ -1,0 +1,301 @@
+"""Marker detection, identification and tracking in the pursuer's images (Algorithm 1, steps 4 and 9).
+
+Markers are identified by hue: on the renderer's black background anti-aliasing and blur only scale a
+marker's colour, which keeps its hue. A marker's position is the intensity-weighted (V = max channel)
+centroid of its pixels, accurate to a few hundredths of a pixel for an unoccluded disc. Only pixels
+within twice the blob's effective radius of its brightest core count, so that stray pixels of the same
+hue (where the fringes of two other markers' discs blend) do not pull it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import cv2
+import numpy as np
+
+from pursuit_env.cameras.markers import MarkerPattern
+from pursuit_env.cameras.models import Camera
+from pursuit_env.cameras.render import MAX_RADIUS_PX
+
+_GATE_FACTOR = 1.3  # gate radius = 1.3 * effective radius + 1.5 px: a disc's anti-aliased rim, a blob's tail
+
+
+def _default_colors() -> tuple[tuple[int, int, int], ...]:
+    return MarkerPattern().color_tuples
+
+
+@dataclass(frozen=True)
+class MarkerDetector:
+    """Colour code book and thresholds for identifying markers.
+
+    Attributes:
+        colors: BGR colour of each marker, in marker order; hues at least 2*hue_tolerance apart.
+        min_value: smallest max-channel value of a marker pixel (darker pixels are background/fringe).
+        min_saturation: smallest HSV saturation (0-255) of a marker pixel; blends of far hues fall below.
+        hue_tolerance: largest hue difference (deg) between a pixel and its marker's colour.
+        min_weight: smallest summed V of a marker's pixels for it to count as detected (about 3 full px).
+        gate_radius: cap (px) on the radius around a marker's core within which its pixels count.
+    """
+
+    colors: tuple[tuple[int, int, int], ...] = field(default_factory=_default_colors)
+    min_value: int = 12
+    min_saturation: int = 128
+    hue_tolerance: float = 12.0
+    min_weight: float = 3.0 * 255.0
+    gate_radius: float = MAX_RADIUS_PX + 4.0
+
+    def __post_init__(self) -> None:
+        cols = np.asarray(self.colors)
+        if cols.ndim != 2 or cols.shape[1] != 3 or len(cols) == 0 or np.any((cols < 0) | (cols > 255)):
+            raise ValueError(
+                f"MarkerDetector.colors must be a non-empty list of BGR triples, got {self.colors!r}"
+            )
+        if not 0 < self.min_value <= 255 or not 0 <= self.min_saturation <= 255:
+            raise ValueError(
+                f"MarkerDetector.min_value must be in (0, 255] and min_saturation in [0, 255], "
+                f"got {self.min_value!r}, {self.min_saturation!r}"
+            )
+        if not 0 < self.hue_tolerance < 180:
+            raise ValueError(
+                f"MarkerDetector.hue_tolerance must be in (0, 180) deg, got {self.hue_tolerance!r}"
+            )
+        if not self.min_weight > 0 or not self.gate_radius > 0:
+            raise ValueError(
+                f"MarkerDetector.min_weight and gate_radius must be positive, "
+                f"got {self.min_weight!r}, {self.gate_radius!r}"
+            )
+        hues = self.hues
+        d = np.abs((hues[:, None] - hues[None, :] + 180.0) % 360.0 - 180.0)
+        np.fill_diagonal(d, 360.0)
+        if np.any(d < 2.0 * self.hue_tolerance):
+            raise ValueError("MarkerDetector.colors have hues closer than 2*hue_tolerance: ambiguous")
+
+    @classmethod
+    def from_pattern(cls, pattern: MarkerPattern, **kwargs: float) -> MarkerDetector:
+        """Detector for the colours of `pattern`."""
+        return cls(colors=pattern.color_tuples, **kwargs)
+
+    @property
+    def n_markers(self) -> int:
+        return len(self.colors)
+
+    @cached_property
+    def hues(self) -> np.ndarray:
+        """Hue (deg) of each marker colour."""
+        bgr = np.asarray(self.colors, np.uint8).reshape(-1, 1, 3)
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV_FULL)[:, 0, 0].astype(float) * (360.0 / 256.0)
+
+    @cached_property
+    def hue_lut(self) -> np.ndarray:
+        """Marker index of each 8-bit hue (cv2 *_FULL scale, 256 per turn), -1 for none."""
+        h = np.arange(256) * (360.0 / 256.0)
+        d = np.abs((h[:, None] - self.hues[None, :] + 180.0) % 360.0 - 180.0)
+        lut = np.argmin(d, axis=1)
+        lut[np.min(d, axis=1) > self.hue_tolerance] = -1
+        return lut.astype(np.intp)
+
+    @cached_property
+    def class_lut(self) -> np.ndarray:
+        """Marker index of each (hue, saturation) pair of 8-bit HSV_FULL, -1 for none (hue_lut gated by
+        min_saturation)."""
+        lut = np.repeat(self.hue_lut[:, None], 256, axis=1)
+        lut[:, : self.min_saturation] = -1
+        return lut
+
+
+def _check_image(image: np.ndarray) -> None:
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"image must be a uint8 (H, W, 3) array, got {getattr(image, 'shape', type(image))}")
+
+
+def _detect_region(
+    image: np.ndarray, detector: MarkerDetector, x0: int, y0: int, x1: int, y1: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids (K, 2) (NaN where absent) and summed V (K,) of the markers inside [x0, x1) x [y0, y1)."""
+    K = detector.n_markers
+    roi = image[y0:y1, x0:x1]
+    nz = cv2.findNonZero(cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
+    if nz is None:
+        return np.full((K, 2), np.nan), np.zeros(K)
+    xy = nz.reshape(-1, 2)
+    hsv = cv2.cvtColor(roi[xy[:, 1], xy[:, 0]][:, None], cv2.COLOR_BGR2HSV_FULL)[:, 0]
+    label = detector.class_lut[hsv[:, 0], hsv[:, 1]]
+    keep = np.flatnonzero((label >= 0) & (hsv[:, 2] >= detector.min_value))
+    if keep.size == 0:
+        return np.full((K, 2), np.nan), np.zeros(K)
+    label = label[keep]
+    v = hsv[keep, 2]
+    w = v.astype(np.float64)
+    x = xy[keep, 0] + float(x0)
+    y = xy[keep, 1] + float(y0)
+    # Seed: mean position of each marker's brightest pixels (the disc's core), which blends never reach.
+    peak = np.zeros(K)
+    np.maximum.at(peak, label, w)
+    core = w == peak[label]
+    lc = label[core]
+    n_core = np.bincount(lc, minlength=K)
+    n_core[n_core == 0] = 1
+    sx = np.bincount(lc, x[core], K) / n_core
+    sy = np.bincount(lc, y[core], K) / n_core
+    # Effective radius sqrt(W/(pi*peak)): r for a flat disc, sqrt(2)*sigma for a Gaussian blob.
+    peak[peak == 0] = 1.0
+    gate = np.minimum(
+        _GATE_FACTOR * np.sqrt(np.bincount(label, w, K) / (np.pi * peak)) + 1.5, detector.gate_radius
+    )
+    near = np.flatnonzero((x - sx[label]) ** 2 + (y - sy[label]) ** 2 <= gate[label] ** 2)
+    label, w = label[near], w[near]
+    W = np.bincount(label, w, K)
+    found = np.greater_equal(W, detector.min_weight)
+    W1 = np.where(found, W, 1.0)
+    out = np.column_stack((np.bincount(label, w * x[near], K) / W1, np.bincount(label, w * y[near], K) / W1))
+    out[~found] = np.nan
+    return out, np.where(found, W, 0.0)
+
+
+def _content_box(image: np.ndarray) -> tuple[int, int, int, int] | None:
+    """Bounding box (x0, y0, x1, y1) of the non-black pixels, None for a black image.
+
+    Row and column maxima are fast contiguous reductions, far cheaper than per-pixel work on the whole
+    frame; the renderer draws only the markers, so the box is the pattern's.
+    """
+    H, W = image.shape[:2]
+    flat = (
+        image.reshape(H, W * 3) if image.flags.c_contiguous else np.ascontiguousarray(image).reshape(H, W * 3)
+    )
+    rows = np.flatnonzero(flat.max(axis=1))
+    if rows.size == 0:
+        return None
+    y0, y1 = int(rows[0]), int(rows[-1]) + 1
+    cols = np.flatnonzero(flat[y0:y1].max(axis=0))
+    return int(cols[0]) // 3, y0, int(cols[-1]) // 3 + 1, y1
+
+
+def _full_search(image: np.ndarray, detector: MarkerDetector) -> np.ndarray:
+    box = _content_box(image)
+    if box is None:
+        return np.full((detector.n_markers, 2), np.nan)
+    return _detect_region(image, detector, *box)[0]
+
+
+def detect_markers(
+    image: np.ndarray, detector: MarkerDetector | None = None, *, roi: tuple[int, int, int, int] | None = None
+) -> np.ndarray:
+    """Sub-pixel centroid (K, 2) of each marker, identified by colour; NaN rows for missing markers.
+
+    Searches the whole image (the bounding box of its non-black pixels), or `roi` = (x0, y0, x1, y1)
+    (pixel bounds, end exclusive).
+    """
+    _check_image(image)
+    det = detector if detector is not None else _DEFAULT_DETECTOR
+    if roi is None:
+        return _full_search(image, det)
+    H, W = image.shape[:2]
+    x0, y0, x1, y1 = (int(v) for v in roi)
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError(f"roi {roi!r} does not overlap the {W}x{H} image")
+    return _detect_region(image, det, x0, y0, x1, y1)[0]
+
+
+_DEFAULT_DETECTOR = MarkerDetector()
+
+
+class MarkerTracker:
+    """Tracks the markers from frame to frame (Algorithm 1, step 9 "track").
+
+    Each frame is searched in one window: the bounding box of the markers' predicted positions (last
+    position plus last displacement) grown by `search_radius` (times 1 + frames since seen) and the disc
+    size. A full-image search runs on the first frame, when a marker seen in the previous frame is lost,
+    and every `redetect_interval` frames while some marker is missing.
+    """
+
+    def __init__(
+        self,
+        detector: MarkerDetector | None = None,
+        *,
+        search_radius: float = 16.0,
+        max_coast: int = 5,
+        redetect_interval: int = 10,
+    ) -> None:
+        if not (math.isfinite(search_radius) and search_radius > 0):
+            raise ValueError(f"search_radius must be positive, got {search_radius!r}")
+        if int(max_coast) != max_coast or max_coast < 0:
+            raise ValueError(f"max_coast must be a non-negative integer, got {max_coast!r}")
+        if int(redetect_interval) != redetect_interval or redetect_interval < 1:
+            raise ValueError(f"redetect_interval must be a positive integer, got {redetect_interval!r}")
+        self.detector = detector if detector is not None else _DEFAULT_DETECTOR
+        self.search_radius = float(search_radius)
+        self.max_coast = int(max_coast)
+        self.redetect_interval = int(redetect_interval)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all tracks; the next update searches the full image."""
+        K = self.detector.n_markers
+        self._last = np.full((K, 2), np.nan)  # last detected position
+        self._velocity = np.zeros((K, 2))  # displacement per frame between the last two detections
+        self._age = np.full(K, np.iinfo(np.int64).max // 2)  # frames since last detection (0: previous)
+        self._since_full = 0
+        self.n_frames = 0
+        self.n_full_searches = 0
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Last detected position of each marker (NaN if never seen)."""
+        return self._last.copy()
+
+    def _window(self, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
+        live = self._age <= self.max_coast
+        if not live.any():
+            return None
+        steps = self._age[live] + 1
+        pred = self._last[live] + self._velocity[live] * steps[:, None]
+        grow = (self.search_radius * steps + self.detector.gate_radius)[:, None]
+        lo = np.min(pred - grow, axis=0)
+        hi = np.max(pred + grow, axis=0)
+        H, W = shape[:2]
+        x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
+        x1, y1 = min(int(math.ceil(hi[0])) + 1, W), min(int(math.ceil(hi[1])) + 1, H)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return x0, y0, x1, y1
+
+    def update(self, image: np.ndarray) -> np.ndarray:
+        """Marker centroids (K, 2) in this frame, NaN rows for markers not found."""
+        _check_image(image)
+        det = self.detector
+        window = self._window(image.shape)
+        full = window is None
+        if not full:
+            pos, _ = _detect_region(image, det, *window)
+            missing = np.isnan(pos[:, 0])
+            if missing.any() and (
+                np.any(missing & (self._age == 0)) or self._since_full >= self.redetect_interval
+            ):
+                full = True
+        if full:
+            pos = _full_search(image, det)
+            self._since_full = 0
+            self.n_full_searches += 1
+        else:
+            self._since_full += 1
+        found = ~np.isnan(pos[:, 0])
+        consecutive = found & (self._age == 0)
+        self._velocity[consecutive] = pos[consecutive] - self._last[consecutive]
+        self._velocity[found & ~consecutive] = 0.0
+        self._last[found] = pos[found]
+        self._age[found] = 0
+        self._age[~found] += 1
+        self.n_frames += 1
+        return pos
+
+
+def pixels_to_bearings(camera: Camera, pixels: np.ndarray) -> np.ndarray:
+    """Bearings (rad, positive to the right) of detected centroids (K, 2) for either camera; NaN stays NaN.
+
+    Pinhole: t = atan((u - u0)/fx) (Eq. 23); omnidirectional: t = atan2(u - u0, -(v - v0)).
+    """
+    return camera.pixel_to_bearing(pixels)

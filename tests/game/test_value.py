@@ -1,0 +1,138 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pursuit_env import GameParams, game_value
+from pursuit_env.game import kinematics as kin
+from pursuit_env.game import partition as part
+from pursuit_env.game.value import optimal_evader_direction, universal_surface_value
+
+P = GameParams()
+
+
+def test_paper_section_6_1_value():
+    # The paper's Sec. 6.1: both players optimal from (1.08, 0) -> capture in 3.71 s.
+    assert game_value(1.08, 0.0) == pytest.approx(3.71, abs=0.005)
+
+
+def test_zero_on_the_usable_part_and_inside():
+    s = np.linspace(-P.S, P.S, 21)
+    assert np.allclose(game_value(np.sin(s), np.cos(s)), 0.0, atol=1e-12)
+    assert np.allclose(game_value(np.sin(s), -np.cos(s)), 0.0, atol=1e-12)
+    assert game_value(0.2, 0.1) == 0.0
+
+
+def test_on_the_axis_below_yc_it_is_the_head_on_chase():
+    y = np.linspace(P.l, P.y_c, 11)
+    assert np.allclose(game_value(0.0, y), (y - P.l) / (P.v_pursuer - P.v_evader))
+
+
+@pytest.mark.parametrize("params", [P, GameParams(1.0, 0.3, 0.5, 1.0)])
+def test_universal_surface_value_solves_its_sliding_ode(params):
+    y = np.linspace(params.y_c + 0.01, 30, 50)
+    h = 1e-5
+    slope = (universal_surface_value(y + h, params) - universal_surface_value(y - h, params)) / (2 * h)
+    expected = 1.0 / (params.v_pursuer - params.v_evader * np.sqrt(1 + (params.b / y) ** 2))
+    assert np.allclose(slope, expected, rtol=1e-6)
+    assert universal_surface_value(np.array(params.y_c), params) == pytest.approx(params.l / params.v_evader)
+
+
+def test_symmetries():
+    q = np.random.default_rng(3).uniform(-4, 4, (40, 2))
+    v = game_value(q[:, 0], q[:, 1])
+    assert np.allclose(v, game_value(-q[:, 0], q[:, 1]))
+    assert np.allclose(v, game_value(q[:, 0], -q[:, 1]))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(1.1, 5.0), st.floats(0.0, np.pi / 2))
+def test_continuous_away_from_the_barrier(r, phi):
+    q = kin.from_polar(r, phi)
+    # Stay clear of the barrier segment (the value jumps across it).
+    bs = part.barrier_surface(P, 200)
+    if np.min(np.hypot(*(bs - q).T)) < 0.05:
+        return
+    v0 = float(game_value(*q))
+    for d in ([1e-3, 0], [0, 1e-3], [-1e-3, 0], [0, -1e-3]):
+        assert abs(float(game_value(*(q + d))) - v0) < 0.01
+
+
+def test_value_jumps_across_the_barrier():
+    bs = part.barrier_surface(P, 3)
+    mid = bs[1]
+    normal = np.array([bs[2][1] - bs[0][1], -(bs[2][0] - bs[0][0])])
+    normal /= np.linalg.norm(normal)
+    inside, outside = game_value(*(mid - 1e-4 * normal)), game_value(*(mid + 1e-4 * normal))
+    assert abs(inside - outside) > 0.5
+
+
+def test_monotone_along_rays_in_region_one_and_on_the_axis():
+    y = np.linspace(1.01, 10, 40)
+    assert np.all(np.diff(game_value(0.0, y)) > 0)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="finite"):
+        game_value(np.nan, 1.0)
+
+
+def straight_line_lower_bound(q, params, n_heading=360, n_turn=1440):
+    """The tempting shortcut: max over evader world headings of min over rotate-then-drive plans."""
+    heading = np.linspace(-np.pi, np.pi, n_heading, endpoint=False)[:, None]
+    turn = np.linspace(-np.pi, np.pi, n_turn, endpoint=False)[None, :]
+    t_rot = np.abs(turn) * params.b / params.v_pursuer
+    d = np.stack([np.cos(heading), np.sin(heading)], -1) * params.v_evader
+    e1 = q + d * t_rot[..., None]
+    best = np.full(heading.shape[0], np.inf)
+    for direction in (1.0, -1.0):  # drive forward or backward after the turn
+        h = direction * np.stack([np.cos(np.pi / 2 - turn), np.sin(np.pi / 2 - turn)], -1) * params.v_pursuer
+        w = d - h
+        a = np.sum(w * w, -1)
+        b = 2 * np.sum(e1 * w, -1)
+        c = np.sum(e1 * e1, -1) - params.l**2
+        disc = b * b - 4 * a * c
+        with np.errstate(invalid="ignore"):
+            t = np.where(c <= 0, 0.0, (-b - np.sqrt(disc)) / (2 * a))
+        t = np.where((disc >= 0) & (t >= 0), t, np.inf)
+        best = np.minimum(best, np.min(t_rot + t, axis=1))
+    return float(np.max(best))
+
+
+def test_the_straight_line_max_min_is_only_a_lower_bound():
+    # The issue's warning: from (1.08, 0) the shortcut gives ~3.09 s where the value is 3.71 s.
+    low = straight_line_lower_bound(np.array([1.08, 0.0]), P)
+    assert low == pytest.approx(3.09, abs=0.02)
+    assert low < float(game_value(1.08, 0.0)) - 0.5
+
+
+def test_partition_agrees_with_the_values_own_first_move():
+    # The value's Hamiltonian: rotating beats driving where |Vx y - Vy x| > b |Vy| (Eqs. 2-3, Eq. 8).
+    rng = np.random.default_rng(7)
+    r = rng.uniform(1.1, 5.0, 120)
+    phi = rng.uniform(0.02, np.pi / 2 - 0.02, 120)
+    q = kin.from_polar(r, phi)
+    h = 1e-5
+    vx = (game_value(q[:, 0] + h, q[:, 1]) - game_value(q[:, 0] - h, q[:, 1])) / (2 * h)
+    vy = (game_value(q[:, 0], q[:, 1] + h) - game_value(q[:, 0], q[:, 1] - h)) / (2 * h)
+    rotate_first = np.abs(vx * q[:, 1] - vy * q[:, 0]) > P.b * np.abs(vy)
+    switching = np.abs(np.abs(vx * q[:, 1] - vy * q[:, 0]) - P.b * np.abs(vy)) / (np.abs(vy) + 1e-9)
+    region = part.classify(q, P) == part.REGION_ROTATE
+    # Away from the surfaces (where the two moves tie), the first moves agree.
+    clear = switching > 0.02
+    assert clear.sum() > 90
+    assert np.array_equal(rotate_first[clear], region[clear])
+
+
+def test_optimal_evader_direction_is_the_value_gradient_in_region_one():
+    q = np.array([[0.4, 1.3], [-0.5, 1.2], [0.3, -1.4]])
+    d = optimal_evader_direction(q, P)
+    h = 1e-6
+    grad = np.stack(
+        [
+            (game_value(q[:, 0] + h, q[:, 1]) - game_value(q[:, 0] - h, q[:, 1])) / (2 * h),
+            (game_value(q[:, 0], q[:, 1] + h) - game_value(q[:, 0], q[:, 1] - h)) / (2 * h),
+        ],
+        -1,
+    )
+    assert np.allclose(d, grad / np.linalg.norm(grad, axis=1, keepdims=True), atol=1e-4)

@@ -1,0 +1,50 @@
+import math
+
+import pytest
+
+from pursuit_env import GameParams
+
+
+def test_defaults_are_the_papers_section6_values():
+    p = GameParams()
+    assert (p.v_pursuer, p.v_evader, p.b, p.l) == (1.0, 0.5, 1.0, 1.0)
+    assert p.rho_v == 0.5 and p.rho_d == 1.0
+    assert p.S == pytest.approx(math.pi / 3)
+    assert p.omega_max == 1.0 and p.y_c == 2.0
+
+
+def test_lemma1_point_lies_on_the_barrier_at_its_end():
+    p = GameParams(v_pursuer=1.3, v_evader=0.4, b=0.7, l=1.1)
+    tau = p.barrier_end_retro_time
+    # Eq. 5 at the end of the barrier, tau = b cos S / (Vp sin S).
+    x = -tau * p.v_evader * math.sin(p.S) + p.l * math.sin(p.S)
+    y = -tau * p.v_evader * math.cos(p.S) + p.v_pursuer * tau + p.l * math.cos(p.S)
+    assert p.lemma1_point == pytest.approx((x, y))
+    assert p.phi_ts == pytest.approx(math.atan2(x, y))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "culprit"),
+    [
+        ({"v_evader": 1.0}, "v_evader"),
+        ({"v_evader": 2.0}, "v_evader"),
+        ({"l": 0.5}, "l"),
+        ({"b": -1.0}, "b"),
+        ({"v_pursuer": float("nan")}, "v_pursuer"),
+        ({"l": float("inf")}, "l"),
+        ({"v_evader": 0.0}, "v_evader"),
+    ],
+)
+def test_impossible_parameters_name_the_culprit(kwargs, culprit):
+    with pytest.raises(ValueError, match=culprit):
+        GameParams(**kwargs)
+
+
+def test_non_numbers_are_rejected():
+    with pytest.raises(TypeError, match="b"):
+        GameParams(b="1")
+
+
+def test_frozen():
+    with pytest.raises(AttributeError):
+        GameParams().b = 2.0
