@@ -46,6 +46,9 @@ class OptimalEvader(PolicyBase):
     (along an optimal path it does not change).
     """
 
+    def __init__(self, use_table: bool = True) -> None:
+        self.use_table = use_table
+
     def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
         super().reset(params, rng, dt)
         self._last_world: np.ndarray | None = None
@@ -79,7 +82,7 @@ class OptimalEvader(PolicyBase):
                 # The pursuer keeps rotating in place: the optimal straight world path is unchanged.
                 return self.params.v_evader * guess
             guess = guess[None]
-        d = optimal_evader_direction(q[None], self.params, back_side=back, guess=guess)[0]
+        d = optimal_evader_direction(q[None], self.params, back_side=back, guess=guess, use_table=self.use_table)[0]
         self._last_world = reduced_vector_to_world(theta, d)
         return self.params.v_evader * d
 

@@ -245,6 +245,7 @@ def optimal_evader_direction(
     params: GameParams,
     back_side: np.ndarray | bool | None = None,
     guess: np.ndarray | None = None,
+    use_table: bool = True,
 ) -> np.ndarray:
     """Isaacs' optimal evader heading as a reduced-frame unit vector, for states (N, 2).
 
@@ -252,7 +253,8 @@ def optimal_evader_direction(
     atan(b/y) off the line of sight (the sliding surface's best escape); in R_R the maximizing world
     heading of ``rotation_phase_value``. ``back_side`` tells, for states on the dispersal surface y = 0,
     whether the pursuer treats the evader as behind it (it turned to face it with its back). ``guess``
-    (N, 2), a reduced-frame direction near the answer, warm-starts the R_R search.
+    (N, 2), a reduced-frame direction near the answer, warm-starts the R_R search. With ``use_table`` the R_R
+    heading is interpolated from ``rotation_phase_table`` where that is trustworthy (exact search elsewhere).
     """
     q = np.atleast_2d(np.asarray(reduced_state, dtype=float))
     folded, sx, sy = partition.fold_to_first_quadrant(q)
@@ -266,6 +268,11 @@ def optimal_evader_direction(
     psi = np.arctan2(params.b, folded[on_us, 1])
     out[on_us] = np.stack([np.sin(psi), np.cos(psi)], axis=-1)
     rest = ~(region_one | on_us) & (np.hypot(folded[:, 0], folded[:, 1]) >= params.l)
+    if np.any(rest) and use_table:
+        idx = np.flatnonzero(rest)
+        _, h, ok = rotation_phase_table(params).lookup(folded[idx])
+        out[idx[ok]] = np.stack([np.cos(h[ok]), np.sin(h[ok])], axis=-1)
+        rest[idx[ok]] = False
     if np.any(rest):
         g = None
         if guess is not None:
@@ -276,3 +283,102 @@ def optimal_evader_direction(
     inside = np.hypot(folded[:, 0], folded[:, 1]) < params.l
     out[inside] = (0.0, 1.0)  # captured already: any direction
     return np.stack([sx * out[:, 0], sy * out[:, 1]], axis=-1)
+
+
+# --- a cached table of the R_R solution, for evaders that replan every step ---------------------------------
+
+_TABLE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RotationPhaseTable:
+    """The R_R solution (value and optimal world heading, quadrant-1 fold) on a polar grid (r, phi).
+
+    Cells that touch R_S or the capture circle hold NaN; ``lookup`` reports where bilinear interpolation is
+    trustworthy (all four corners in R_R and their headings within ``max_spread`` rad of each other), so that
+    callers fall back to the exact search elsewhere.
+    """
+
+    r: np.ndarray
+    phi: np.ndarray
+    value: np.ndarray
+    heading: np.ndarray
+
+    def lookup(self, folded: np.ndarray, max_spread: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Interpolated (value, heading, ok) for quadrant-1 states (N, 2)."""
+        q = np.atleast_2d(folded)
+        r = np.hypot(q[:, 0], q[:, 1])
+        phi = np.arctan2(q[:, 0], q[:, 1])
+        i = np.clip(np.searchsorted(self.r, r) - 1, 0, len(self.r) - 2)
+        j = np.clip(np.searchsorted(self.phi, phi) - 1, 0, len(self.phi) - 2)
+        fr = (r - self.r[i]) / (self.r[i + 1] - self.r[i])
+        fp = (phi - self.phi[j]) / (self.phi[j + 1] - self.phi[j])
+        inside = (r >= self.r[0]) & (r <= self.r[-1])
+        corners = [(i, j, (1 - fr) * (1 - fp)), (i + 1, j, fr * (1 - fp)), (i, j + 1, (1 - fr) * fp),
+                   (i + 1, j + 1, fr * fp)]
+        v = np.zeros(len(q))
+        c = np.zeros(len(q))
+        s = np.zeros(len(q))
+        h0 = self.heading[i, j]
+        spread = np.zeros(len(q))
+        for a, b, w in corners:
+            h = self.heading[a, b]
+            v += w * self.value[a, b]
+            c += w * np.cos(h)
+            s += w * np.sin(h)
+            spread = np.maximum(spread, np.abs(np.angle(np.exp(1j * (h - h0)))))
+        ok = inside & np.isfinite(v) & np.isfinite(c) & (spread <= max_spread)
+        return v, np.arctan2(s, c), ok
+
+
+def _table_path(params: GameParams, nr: int, nphi: int, r_max: float) -> str:
+    import hashlib
+    import os
+
+    key = f"{_TABLE_VERSION}:{params.v_pursuer!r}:{params.v_evader!r}:{params.b!r}:{params.l!r}:{nr}:{nphi}:{r_max!r}"
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    root = os.environ.get("PURSUIT_ENV_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "pursuit_env"))
+    return os.path.join(root, f"rotation_phase_{digest}.npz")
+
+
+_TABLES: dict[tuple, RotationPhaseTable] = {}
+
+
+def rotation_phase_table(
+    params: GameParams, *, nr: int = 90, nphi: int = 91, r_max: float = 12.0
+) -> RotationPhaseTable:
+    """The R_R table for ``params``, computed once (tens of seconds) and cached in memory and on disk
+    (``$PURSUIT_ENV_CACHE`` or ``~/.cache/pursuit_env``)."""
+    import os
+    import tempfile
+
+    key = (params, nr, nphi, r_max)
+    if key in _TABLES:
+        return _TABLES[key]
+    path = _table_path(params, nr, nphi, r_max)
+    table = None
+    if os.path.exists(path):
+        try:
+            with np.load(path) as data:
+                table = RotationPhaseTable(data["r"], data["phi"], data["value"], data["heading"])
+        except (OSError, KeyError, ValueError):
+            table = None
+    if table is None:
+        r = params.l * np.geomspace(1.0, r_max / params.l, nr)
+        phi = np.linspace(0.0, np.pi / 2, nphi)
+        rr, pp = np.meshgrid(r, phi, indexing="ij")
+        q = np.stack([rr * np.sin(pp), rr * np.cos(pp)], axis=-1).reshape(-1, 2)
+        rotate = partition.classify(q, params) == partition.REGION_ROTATE
+        value = np.full(len(q), np.nan)
+        heading = np.full(len(q), np.nan)
+        sol = rotation_phase_value(q[rotate], params)
+        value[rotate] = sol.value
+        heading[rotate] = sol.evader_heading
+        table = RotationPhaseTable(r, phi, value.reshape(nr, nphi), heading.reshape(nr, nphi))
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".npz")
+        os.close(fd)
+        np.savez(tmp, r=table.r, phi=table.phi, value=table.value, heading=table.heading)
+        os.replace(tmp, path)
+    _TABLES[key] = table
+    return table

@@ -112,3 +112,16 @@ def test_barrier_is_tangent_to_the_capture_circle_at_the_bup(params):
     bs = part.barrier_surface(params, 2)
     direction = bs[1] - bs[0]
     assert np.dot(direction, bs[0]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_eq19_misprint_and_its_correction():
+    # On the barrier (Eqs. 16-17), tau = (l cos S - y)/(Ve cos S - Vp); the printed sin-form is wrong.
+    p = GameParams()
+    tau = np.linspace(0.05, p.barrier_end_retro_time, 5)
+    x, y = part.straight_path_point(np.full_like(tau, p.S), tau, p).T
+    S, ve, vp, l = p.S, p.v_evader, p.v_pursuer, p.l
+    assert np.allclose((l * np.sin(S) - x) / (ve * np.sin(S)), tau)  # Eq. 18
+    assert np.allclose((l * np.cos(S) - y) / (ve * np.cos(S) - vp), tau)  # corrected Eq. 19
+    assert not np.allclose((l * np.sin(S) - y) / (ve * np.sin(S) - vp), tau)  # printed Eq. 19
+    # Eq. 20 as printed holds.
+    assert np.allclose(-vp * l * np.sin(S) + x * vp, -ve * y * np.sin(S) + ve * x * np.cos(S))

@@ -124,9 +124,15 @@ def test_partition_agrees_with_the_values_own_first_move():
     assert np.array_equal(rotate_first[clear], region[clear])
 
 
-def test_optimal_evader_direction_is_the_value_gradient_in_region_one():
-    q = np.array([[0.4, 1.3], [-0.5, 1.2], [0.3, -1.4]])
-    d = optimal_evader_direction(q, P)
+@pytest.mark.parametrize(
+    ("q", "use_table"),
+    [
+        (np.array([[0.2, 1.1], [-0.3, 1.05], [0.3, -1.1]]), True),  # Region I: closed form
+        (np.array([[0.4, 1.3], [-0.5, 1.2], [2.0, 0.5], [-1.0, -3.0]]), False),  # R_R: exact search
+    ],
+)
+def test_optimal_evader_direction_is_the_value_gradient(q, use_table):
+    d = optimal_evader_direction(q, P, use_table=use_table)
     h = 1e-6
     grad = np.stack(
         [
@@ -136,3 +142,13 @@ def test_optimal_evader_direction_is_the_value_gradient_in_region_one():
         -1,
     )
     assert np.allclose(d, grad / np.linalg.norm(grad, axis=1, keepdims=True), atol=1e-4)
+
+
+def test_rotation_phase_table_matches_the_exact_search():
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-5, 5, (200, 2))
+    q = q[part.classify(q, P) == part.REGION_ROTATE]
+    fast = optimal_evader_direction(q, P)
+    exact = optimal_evader_direction(q, P, use_table=False)
+    angle = np.abs(np.angle((fast[:, 0] + 1j * fast[:, 1]) / (exact[:, 0] + 1j * exact[:, 1])))
+    assert np.median(angle) < 1e-3 and angle.max() < 0.01

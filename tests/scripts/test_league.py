@@ -1,0 +1,62 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pursuit_env import GameParams
+from scripts import benchmark, league
+
+
+def small_tasks(pursuers=("feedback", "pure-pursuit"), evaders=("random", "straight"), n=3):
+    starts = league.league_starts(n, seed=4)
+    return league.league_tasks(pursuers, evaders, starts, seed=4, dt=0.01, max_time=20.0, params=GameParams())
+
+
+def test_starts_are_seeded_and_in_the_annulus():
+    a, b = league.league_starts(50, 1), league.league_starts(50, 1)
+    assert np.array_equal(a, b)
+    r = np.hypot(a[:, 0], a[:, 1])
+    assert r.min() >= 1.05 and r.max() <= 5.0
+    with pytest.raises(ValueError, match="at least one"):
+        league.league_starts(0, 1)
+
+
+def test_local_backend_is_deterministic_across_worker_counts():
+    tasks = small_tasks()
+    one = league.run_local(tasks, workers=1, progress=False)
+    two = league.run_local(tasks, workers=2, progress=False)
+    assert json.dumps(one) == json.dumps(two)
+
+
+def test_summary_and_outputs(tmp_path):
+    tasks = small_tasks(pursuers=("feedback",), evaders=("random",), n=4)
+    rows = league.run_local(tasks, workers=1, progress=False)
+    summary = league.summarize(rows, ["feedback"], ["random"])
+    (s,) = summary
+    t = np.array([r["capture_time"] for r in rows])
+    assert s.games == 4 and s.capture_rate == 1.0
+    assert s.mean_time == pytest.approx(t.mean()) and s.max_time == pytest.approx(t.max())
+    assert s.max_regret <= 2 * 0.01  # the feedback law never takes longer than the value
+    meta = {"starts": 4, "seed": 4, "r_min": 1.05, "r_max": 5.0, "dt": 0.01, "max_time": 20.0, "params": {}}
+    paths = league.write_outputs(tmp_path, rows, summary, meta)
+    assert "| feedback | random | 4 | 100 %" in paths["markdown"].read_text()
+    data = json.loads(paths["json"].read_text())
+    assert len(data["games"]) == 4 and data["summary"][0]["games"] == 4
+    assert paths["csv"].read_text().startswith("pursuer,evader,games")
+
+
+def test_an_escape_counts_in_the_capture_rate():
+    rows = [
+        {"pursuer": "p", "evader": "e", "captured": True, "capture_time": 2.0, "regret": 0.1},
+        {"pursuer": "p", "evader": "e", "captured": False, "capture_time": math.nan, "regret": math.nan},
+    ]
+    (s,) = league.summarize(rows, ["p"], ["e"])
+    assert s.capture_rate == 0.5 and s.mean_time == 2.0 and s.max_regret == pytest.approx(0.1)
+
+
+def test_cli_league(tmp_path, capsys):
+    rc = benchmark.main(["league", "--pursuers", "feedback", "--evaders", "straight", "--starts", "2",
+                         "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+    assert rc == 0
+    assert (tmp_path / "league.md").exists() and "feedback" in capsys.readouterr().out
