@@ -197,8 +197,28 @@ def dispersal_surface(params: GameParams, r_max: float = 6.0) -> np.ndarray:
     return np.array([[params.l, 0.0], [r_max, 0.0]])
 
 
-def tributary_boundary(params: GameParams, n: int = 100) -> np.ndarray:
-    """The Region II / Region III frontier: the straight path from s = atan(rho_v rho_d) to (0, y_c)."""
+def tributary_boundary(params: GameParams, n: int = 200) -> np.ndarray:
+    """The Region II / Region III frontier (the tributary of Fig. 2a), from (0, y_c) to the DS.
+
+    It is the rotation-phase path that ends at F = (0, y_c), where the evader leaves at the US's escape angle
+    atan(b/y_c) = atan(rho_v rho_d) off the axis: sigma seconds earlier (DDR rotating at Vp/b, evader on a
+    fixed world line) the state is R(-omega sigma)(F - sigma Ve e*), R the CCW rotation, e* = (sin s*, cos s*).
+    Region III (rotate until the evader is on the US) lies above it, Region II (reach the TS) below.
+    """
     s = params.tributary_angle
-    tau = np.linspace(0.0, params.l / params.v_evader, n)
-    return straight_path_point(np.full(n, s), tau, params)
+    e = np.array([np.sin(s), np.cos(s)])
+    focal = np.array([0.0, params.y_c])
+
+    def point(sig: np.ndarray) -> np.ndarray:
+        a = -params.omega_max * sig
+        v = focal - sig[..., None] * params.v_evader * e
+        c, sn = np.cos(a), np.sin(a)
+        return np.stack([c * v[..., 0] - sn * v[..., 1], sn * v[..., 0] + c * v[..., 1]], axis=-1)
+
+    grid = np.linspace(0.0, 2.0 * np.pi / params.omega_max, 4000)
+    k = int(np.argmax(point(grid)[:, 1] <= 0.0))
+    lo, hi = grid[k - 1], grid[k]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if point(np.array(mid))[1] > 0 else (lo, mid)
+    return point(np.linspace(0.0, hi, n))

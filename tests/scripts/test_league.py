@@ -56,7 +56,21 @@ def test_an_escape_counts_in_the_capture_rate():
 
 
 def test_cli_league(tmp_path, capsys):
-    rc = benchmark.main(["league", "--pursuers", "feedback", "--evaders", "straight", "--starts", "2",
-                         "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+    rc = benchmark.main(
+        [
+            "league",
+            "--pursuers",
+            "feedback",
+            "--evaders",
+            "straight",
+            "--starts",
+            "2",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 0
     assert (tmp_path / "league.md").exists() and "feedback" in capsys.readouterr().out

@@ -1,0 +1,346 @@
+"""Observation and action spaces of the envs, and the pure functions that fill them (Sec. 2, Sec. 4).
+
+Everything here is a pure function of the game state, shared by the parallel env, the single-agent envs
+and the native vector env, so that all of them (and a scripted policy built from a trained model) see
+exactly the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from pursuit_env.cameras import (
+    Camera,
+    ImageNoise,
+    MarkerPattern,
+    OmnidirectionalCamera,
+    PinholeCamera,
+    render_markers,
+)
+from pursuit_env.game import partition
+from pursuit_env.params import GameParams
+
+PURSUER = "pursuer_0"
+EVADER = "evader_0"
+AGENTS = (PURSUER, EVADER)
+
+PURSUER_OBS_KINDS = ("image", "state", "bearings")
+CAMERA_PRESETS = ("conventional", "conventional-narrow", "omnidirectional")
+
+EVADER_OBS_FIELDS = (
+    "x",
+    "y",
+    "r",
+    "sin_phi",
+    "cos_phi",
+    "nu_over_vp",
+    "omega_over_omega_max",
+    "in_rotation_region",
+    "time_fraction",
+)
+"""Layout of the evader's observation vector (float32, shape (9,)); see `evader_observation_vector`."""
+N_EVADER_OBS = len(EVADER_OBS_FIELDS)
+
+START_RADIUS_FACTOR = 1.05
+"""Random starts are at least START_RADIUS_FACTOR * l from the pursuer."""
+DEFAULT_START_RADIUS_MAX = 5.0
+"""Random starts are at most this far (m) from the pursuer."""
+
+
+# --- the Theorem 1 partition on one state, as plain floats -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RegionConstants:
+    """Constants of `partition.classify` for one GameParams, precomputed for the scalar fast path."""
+
+    l: float
+    y_c: float
+    S: float
+    tau_focus: float
+    b_over_vp: float
+    l_sq: float
+
+    @classmethod
+    def of(cls, params: GameParams) -> RegionConstants:
+        return cls(
+            l=params.l,
+            y_c=params.y_c,
+            S=params.S,
+            tau_focus=params.l / params.v_evader,
+            b_over_vp=params.b / params.v_pursuer,
+            l_sq=params.l * params.l,
+        )
+
+
+def region_code(x: float, y: float, k: RegionConstants) -> int:
+    """`partition.classify` (Theorem 1) for one state with math-module floats: ~30x faster per call.
+
+    The same arithmetic, tolerances included, as `partition.straight_characteristic` and
+    `partition.in_region_one` on the state folded into quadrant 1; tests/envs/test_parallel_env.py checks
+    it against `classify` on random states and on the singular surfaces, so that a change there shows.
+    """
+    ax, ay = abs(x), abs(y)
+    if math.hypot(ax, ay) < k.l:
+        return partition.REGION_CAPTURED
+    if ax == 0.0:
+        return partition.REGION_STRAIGHT
+    yc = k.y_c
+    dy = ay - yc
+    dd = ax * ax + dy * dy
+    if dd == 0.0:  # on the focal point (0, y_c): s = 0, tau = l/Ve, always straight
+        return partition.REGION_STRAIGHT
+    fd = yc * dy
+    disc = fd * fd - dd * (yc * yc - k.l_sq)
+    # partition's tolerance: the barrier path (s = S) is tangent to the circle at the BUP.
+    if disc < -1e-12 * (fd * fd + 1.0):
+        return partition.REGION_ROTATE
+    t = (-fd - math.sqrt(max(disc, 0.0))) / dd
+    if not t >= 1.0 - 1e-12:
+        return partition.REGION_ROTATE
+    s = math.atan2(t * ax, yc + t * dy)
+    tau = k.tau_focus * (1.0 - 1.0 / t)
+    if abs(s) > k.S + 1e-12:
+        return partition.REGION_ROTATE
+    sin_s = abs(math.sin(s))
+    tau_s = math.inf if sin_s == 0.0 else k.b_over_vp * math.cos(s) / sin_s
+    return partition.REGION_STRAIGHT if tau <= tau_s + 1e-12 else partition.REGION_ROTATE
+
+
+# --- evader observation ----------------------------------------------------------------------------------
+
+
+def evader_vector_from_values(
+    x: float, y: float, u1: float, u2: float, t: float, region: int, params: GameParams, max_time: float
+) -> np.ndarray:
+    """The evader's observation vector from plain floats (the layout of EVADER_OBS_FIELDS)."""
+    r = math.hypot(x, y)
+    if r > 0.0:
+        sin_phi, cos_phi = x / r, y / r
+    else:
+        sin_phi, cos_phi = 0.0, 1.0
+    vp = params.v_pursuer
+    nu = min(max(0.5 * (u1 + u2) / vp, -1.0), 1.0)
+    omega = min(max((u2 - u1) * 0.5 / vp, -1.0), 1.0)  # (u2-u1)/(2b) / (Vp/b)
+    return np.array(
+        [x, y, r, sin_phi, cos_phi, nu, omega, float(region == partition.REGION_ROTATE), min(t / max_time, 1.0)],
+        dtype=np.float32,
+    )
+
+
+def evader_observation_vector(obs: dict[str, Any], params: GameParams, max_time: float) -> np.ndarray:
+    """The evader's float32 observation (9,) from the simulator's evader dict (docs/conventions.md).
+
+    Layout (EVADER_OBS_FIELDS): reduced state x, y (m; Eq. 1); r = hypot(x, y); sin(phi), cos(phi) with
+    phi = atan2(x, y) (Eq. 4); the pursuer's last nu/Vp and omega/(Vp/b) (Eq. 3; zero before its first
+    move); 1.0 if the state is in R_R (Theorem 1) else 0.0; elapsed time / max_time. The envs build their
+    evader observations with this same arithmetic, so a model trained on them plays as a scripted evader
+    through `simulate` (see `ModelEvader`).
+    """
+    if not (math.isfinite(max_time) and max_time > 0):
+        raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
+    q = np.asarray(obs["reduced_state"], dtype=float)
+    u = np.asarray(obs["last_wheel_speeds"], dtype=float)
+    if q.shape != (2,) or u.shape != (2,):
+        raise ValueError(f"reduced_state and last_wheel_speeds must have shape (2,), got {q.shape}, {u.shape}")
+    x, y = float(q[0]), float(q[1])
+    region = region_code(x, y, RegionConstants.of(params))
+    return evader_vector_from_values(x, y, float(u[0]), float(u[1]), float(obs["time"]), region, params, max_time)
+
+
+def observation_radius(params: GameParams, max_time: float, start_radius_max: float) -> float:
+    """Largest distance reachable within max_time from a start at most start_radius_max away (m).
+
+    The distance grows at most at Vp + Ve (triangle inequality), so observations never leave the Box.
+    """
+    return start_radius_max + (params.v_pursuer + params.v_evader) * max_time
+
+
+def evader_observation_space(params: GameParams, max_time: float, start_radius_max: float) -> spaces.Box:
+    """Box of the evader's observation vector (EVADER_OBS_FIELDS)."""
+    R = observation_radius(params, max_time, start_radius_max)
+    low = np.array([-R, -R, 0.0, -1.0, -1.0, -1.0, -1.0, 0.0, 0.0], dtype=np.float32)
+    high = np.array([R, R, R, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0], dtype=np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def pursuer_state_space(params: GameParams, max_time: float, start_radius_max: float) -> spaces.Box:
+    """Box of the pursuer's "state" observation: the reduced state (x, y) (Eq. 1), float32."""
+    R = np.float32(observation_radius(params, max_time, start_radius_max))
+    return spaces.Box(-R, R, (2,), dtype=np.float32)
+
+
+def pursuer_action_space(params: GameParams) -> spaces.Box:
+    """Box([-Vp, -Vp], [Vp, Vp]) of wheel speeds (u1, u2) = (left, right) (Eq. 3)."""
+    vp = np.float32(params.v_pursuer)
+    return spaces.Box(-vp, vp, (2,), dtype=np.float32)
+
+
+def evader_action_space() -> spaces.Box:
+    """Box(-1, 1, (2,)): the evader's velocity / Ve in the pursuer's reduced frame, clipped to the unit disc."""
+    return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+
+
+# --- cameras, images and bearings ------------------------------------------------------------------------
+
+
+def make_camera(camera: str | Camera) -> Camera:
+    """A camera preset by name ("conventional": 65 deg half-FOV > S; "conventional-narrow": 40 deg < S;
+    "omnidirectional": the unified catadioptric model) or a camera instance, returned as is."""
+    if isinstance(camera, str):
+        if camera == "conventional":
+            return PinholeCamera.default()
+        if camera == "conventional-narrow":
+            return PinholeCamera.narrow()
+        if camera == "omnidirectional":
+            return OmnidirectionalCamera()
+        raise ValueError(f"camera must be one of {CAMERA_PRESETS} or a camera instance, got {camera!r}")
+    for attr in ("width", "height", "to_camera_frame", "project", "pixel_to_bearing"):
+        if not hasattr(camera, attr):
+            raise ValueError(f"camera {camera!r} lacks {attr!r}: pass a preset name or a pursuit_env.cameras model")
+    return camera
+
+
+def camera_half_fov(camera: Camera) -> float:
+    """Horizontal half field of view (rad); pi for a camera that sees all around (omnidirectional)."""
+    if isinstance(camera, PinholeCamera):
+        return camera.half_fov
+    return math.pi
+
+
+@dataclass(frozen=True)
+class MarkerSensor:
+    """The pursuer's camera with the evader's marker pattern: the `ImageSensor` of `simulate`."""
+
+    camera: Camera
+    pattern: MarkerPattern = MarkerPattern()
+    noise: ImageNoise | None = None
+
+    def render(
+        self,
+        pursuer_pose: np.ndarray,
+        evader_position: np.ndarray,
+        evader_heading: float,
+        rng: np.random.Generator | None,
+    ) -> np.ndarray:
+        """A fresh uint8 (H, W, 3) BGR image of the markers (Sec. 4); noise draws from rng."""
+        return render_markers(
+            self.camera, self.pattern, pursuer_pose, evader_position, evader_heading, noise=self.noise, rng=rng
+        )
+
+
+def image_space(camera: Camera) -> spaces.Box:
+    """Box(0, 255, (H, W, 3), uint8) of the camera image (BGR channel order, as OpenCV draws it)."""
+    return spaces.Box(0, 255, (camera.height, camera.width, 3), dtype=np.uint8)
+
+
+def bearings_space(n_markers: int) -> spaces.Box:
+    """Box(-1, 1, (3N,), float32): per marker i, entries 3i..3i+2 = (sin t_i, cos t_i, detected); zeros if missing."""
+    return spaces.Box(-1.0, 1.0, (3 * n_markers,), dtype=np.float32)
+
+
+def bearings_observation(camera: Camera, pixels: np.ndarray) -> np.ndarray:
+    """Bearings observation (3N,) from detected marker centroids (N, 2), NaN rows for missing markers.
+
+    t is the camera bearing (positive to the right, Eq. 23 / Fig. 3) read from the centroid's pixel;
+    a missing marker gives (0, 0, 0).
+    """
+    t = camera.pixel_to_bearing(pixels)
+    found = np.isfinite(t)
+    t = np.where(found, t, 0.0)
+    out = np.empty((len(t), 3), dtype=np.float32)
+    out[:, 0] = np.where(found, np.sin(t), 0.0)
+    out[:, 1] = np.where(found, np.cos(t), 0.0)
+    out[:, 2] = found
+    return out.reshape(-1)
+
+
+def bearings_from_observation(obs: np.ndarray) -> np.ndarray:
+    """Invert `bearings_observation`: bearings t (N,) in rad, NaN for markers that were not detected."""
+    a = np.asarray(obs, dtype=float)
+    if a.ndim != 1 or a.size % 3:
+        raise ValueError(f"a bearings observation has shape (3N,), got {a.shape}")
+    a = a.reshape(-1, 3)
+    return np.where(a[:, 2] > 0.5, np.arctan2(a[:, 0], a[:, 1]), np.nan)
+
+
+# --- a trained evader as a scripted policy ----------------------------------------------------------------
+
+
+def evader_action_to_velocity(action: Any, params: GameParams, who: str = EVADER) -> np.ndarray:
+    """Scale an evader action in Box(-1, 1, (2,)) by Ve and clip it to the disc of radius Ve (reduced frame).
+
+    Raises ValueError (naming `who`) for a wrong shape or a non-finite entry.
+    """
+    a = np.asarray(action, dtype=float)
+    if a.shape != (2,):
+        raise ValueError(f"{who}: action must have shape (2,), got {a.shape}")
+    if not (math.isfinite(a[0]) and math.isfinite(a[1])):
+        raise ValueError(f"{who}: action must be finite, got {a.tolist()}")
+    ve = params.v_evader
+    vx, vy = float(a[0]) * ve, float(a[1]) * ve
+    n = math.hypot(vx, vy)
+    if n > ve:
+        vx, vy = vx * (ve / n), vy * (ve / n)
+    return np.array([vx, vy])
+
+
+class ModelEvader:
+    """An `EvaderPolicy` driven by a trained model: `predict(obs_vector) -> action in Box(-1, 1, (2,))`.
+
+    ``predict`` may be an SB3 model (its ``predict(obs, deterministic=True)`` is used) or any callable.
+    The observation is `evader_observation_vector` of the simulator's dict, so the model sees what it
+    saw in training; ``max_time`` must be the training env's.
+    """
+
+    def __init__(self, predict: Any, max_time: float = 20.0) -> None:
+        if hasattr(predict, "predict"):
+            model = predict
+
+            def _predict(obs: np.ndarray) -> np.ndarray:
+                return model.predict(obs, deterministic=True)[0]
+
+            self._predict: Callable[[np.ndarray], Any] = _predict
+        elif callable(predict):
+            self._predict = predict
+        else:
+            raise ValueError(f"ModelEvader needs a model with .predict or a callable, got {predict!r}")
+        if not (math.isfinite(max_time) and max_time > 0):
+            raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
+        self.max_time = float(max_time)
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        self.params = params
+
+    def act(self, observation: dict[str, Any]) -> np.ndarray:
+        vec = evader_observation_vector(observation, self.params, self.max_time)
+        return evader_action_to_velocity(self._predict(vec), self.params, "ModelEvader")
+
+
+__all__ = [
+    "AGENTS",
+    "CAMERA_PRESETS",
+    "EVADER",
+    "EVADER_OBS_FIELDS",
+    "MarkerSensor",
+    "ModelEvader",
+    "PURSUER",
+    "PURSUER_OBS_KINDS",
+    "RegionConstants",
+    "bearings_from_observation",
+    "bearings_observation",
+    "evader_action_space",
+    "evader_action_to_velocity",
+    "evader_observation_space",
+    "evader_observation_vector",
+    "make_camera",
+    "pursuer_action_space",
+    "pursuer_state_space",
+    "region_code",
+]

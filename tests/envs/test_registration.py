@@ -1,0 +1,98 @@
+"""Registries: Gymnasium ids (make, make_vec, check_env on every id) and PettingZoo 1.27's registry."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pettingzoo
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pursuit_env
+from pursuit_env.envs import PursuitEvasionEnv
+from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
+from pursuit_env.registration import GYMNASIUM_IDS, PARALLEL_ID, register_envs
+
+
+@pytest.mark.parametrize("env_id", sorted(GYMNASIUM_IDS))
+def test_check_env_on_every_registered_id(env_id: str) -> None:
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "human" mode has no display here
+        check_env(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    env.close()
+
+
+def test_make_after_import() -> None:
+    env = gym.make("PursuitEvasion/Evader-v0")
+    assert env.unwrapped.pursuer.__class__.__name__ == "FeedbackPursuer"
+    assert gym.make("PursuitEvasion/PursuerImage-v0").observation_space.shape == (480, 640, 3)
+    assert gym.make("PursuitEvasion/Pursuer-v0").observation_space.shape == (2,)
+    assert (
+        gym.make("PursuitEvasion/Pursuer-v0", evader="optimal").unwrapped.evader.__class__.__name__ == "OptimalEvader"
+    )
+
+
+def test_make_vec_uses_the_native_vector_env() -> None:
+    venv = gym.make_vec("PursuitEvasion/Evader-v0", num_envs=8)
+    assert isinstance(venv, EvaderVectorEnv) and venv.num_envs == 8
+    assert isinstance(gym.make_vec("PursuitEvasion/Pursuer-v0", num_envs=2), PursuerVectorEnv)
+    sync = gym.make_vec("PursuitEvasion/PursuerImage-v0", num_envs=2, vectorization_mode="sync")
+    obs, _ = sync.reset(seed=0)
+    assert obs.shape == (2, 480, 640, 3)
+
+
+def test_registration_is_idempotent() -> None:
+    n_gym, n_par, n_aec = len(gym.registry), len(pettingzoo.parallel_registry), len(pettingzoo.aec_registry)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # re-registering would warn "Overriding environment"
+        register_envs()
+        register_envs()
+    assert (len(gym.registry), len(pettingzoo.parallel_registry), len(pettingzoo.aec_registry)) == (n_gym, n_par, n_aec)
+
+
+def test_pettingzoo_registry() -> None:
+    par = pettingzoo.make("parallel", PARALLEL_ID, pursuer_obs="state")
+    assert isinstance(par, PursuitEvasionEnv)
+    obs, _ = par.reset(seed=0)
+    assert obs["pursuer_0"].shape == (2,)
+    aec = pettingzoo.make("aec", PARALLEL_ID, max_cycles=3)
+    aec.reset(seed=0)
+    n = 0
+    for agent in aec.agent_iter():
+        _, _, term, trunc, _ = aec.last()
+        aec.step(None if term or trunc else aec.action_space(agent).sample())
+        n += 1
+    assert n == 2 * 3 + 2  # 3 cycles, then each agent's final dead step
+
+
+def test_package_exports() -> None:
+    assert callable(pursuit_env.parallel_env) and callable(pursuit_env.env) and callable(pursuit_env.raw_env)
+    raw = pursuit_env.raw_env(pursuer_obs="state")
+    raw.reset(seed=0)
+    assert set(raw.possible_agents) == {"pursuer_0", "evader_0"}
+    assert np.isfinite(raw.observe("evader_0")).all()
+
+
+def _doc_examples() -> list[str]:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "envs.md").read_text()
+    return [block.split("```", 1)[0] for block in text.split("```python\n")[1:]]
+
+
+@pytest.mark.parametrize("index", [0, 1, 2, 3, pytest.param(4, marks=pytest.mark.slow), 5])  # 4 trains PPO
+def test_docs_examples_run(index: int, tmp_path, monkeypatch) -> None:
+    """Every example of docs/envs.md runs as printed (the README copies them)."""
+    blocks = _doc_examples()
+    assert len(blocks) == 6
+    if "stable_baselines3" in blocks[index]:
+        pytest.importorskip("stable_baselines3")
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        exec(compile(blocks[index], f"docs/envs.md example {index}", "exec"), {})

@@ -1,0 +1,201 @@
+"""The single-agent Gymnasium envs: checkers, equivalence with `simulate`, SB3 vector envs, bad input."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from policies import FeedbackPursuer, OptimalEvader, RandomEvader, StraightLineEvader
+from pursuit_env.cameras import ImageNoise
+from pursuit_env.envs import EpisodeEndedError
+from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
+from pursuit_env.game.simulate import simulate
+from pursuit_env.params import GameParams
+
+
+def _quiet_check(env) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the "human" render mode warns that there is no display
+        check_env(env)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: EvaderEnv(),
+        lambda: EvaderEnv(pursuer="pure-pursuit", shaping=1.0),
+        lambda: PursuerEnv(),
+        lambda: PursuerEnv(pursuer_obs="image", noise=ImageNoise(pixel_std=0.5, drop_probability=0.1)),
+        lambda: PursuerEnv(pursuer_obs="bearings", camera="omnidirectional"),
+    ],
+)
+def test_gymnasium_check_env(make) -> None:
+    _quiet_check(make())
+
+
+@pytest.mark.parametrize("make", [lambda: EvaderEnv(), lambda: PursuerEnv(), lambda: PursuerEnv(pursuer_obs="image")])
+def test_sb3_check_env(make) -> None:
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # SB3's recommendations must not fire either
+        sb3.check_env(make())
+
+
+def test_pursuer_env_reproduces_simulate() -> None:
+    """A fixed start and a seed give simulate's episode: same RNG children, same order, same physics."""
+    start, seed = (1.5, 3.0), 7
+    ref = simulate(FeedbackPursuer(), RandomEvader(), start, seed=seed)
+    env = PursuerEnv(evader=RandomEvader(), start=start)
+    _, info = env.reset(seed=seed)
+    pursuer = FeedbackPursuer()
+    pursuer.reset(env.params, env.game.p_rng, env.game.dt)
+    states, total = [info["reduced_state"]], 0.0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, reward, terminated, truncated, info = env.step(pursuer.act(info["reduced_state"]))
+        states.append(info["reduced_state"])
+        total += reward
+    assert terminated == ref.captured
+    assert info["capture_time"] == pytest.approx(ref.capture_time, abs=1e-9)
+    assert -total == pytest.approx(ref.capture_time, abs=1e-9)
+    np.testing.assert_allclose(np.array(states), ref.reduced_state, atol=1e-9)
+
+
+def test_evader_env_reproduces_simulate_and_model_evader_round_trip() -> None:
+    """EvaderEnv driven by StraightLineEvader's actions equals simulate; a "model" that replays the env's
+    observation -> action map plays the same game through simulate via ModelEvader."""
+    start, seed = (-2.0, 2.5), 3
+    ref = simulate(FeedbackPursuer(), StraightLineEvader(heading=2.0), start, seed=seed)
+    env = EvaderEnv(start=start)
+    obs, info = env.reset(seed=seed)
+    scripted = StraightLineEvader(heading=2.0)
+    scripted.reset(env.params, env.game.e_rng, env.game.dt)
+    seen = []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = scripted.act(env.game.evader_policy_observation()) / env.params.v_evader
+        seen.append((obs, action))
+        obs, _, terminated, truncated, info = env.step(action)
+    assert terminated == ref.captured
+    assert info["capture_time"] == pytest.approx(ref.capture_time, abs=1e-9)
+    # ModelEvader feeds evader_observation_vector(simulate's dict) to the model: check it sees the env's obs.
+    table = iter(seen)
+
+    def model(vec: np.ndarray) -> np.ndarray:
+        expected, action = next(table)
+        np.testing.assert_allclose(vec, expected, rtol=1e-6, atol=1e-6)
+        return action
+
+    replay = simulate(FeedbackPursuer(), sp.ModelEvader(model, max_time=20.0), start, seed=seed)
+    assert replay.capture_time == pytest.approx(ref.capture_time, abs=1e-9)
+
+
+class _ImagePursuer:
+    """A stand-in visual pursuer: records what it is given, drives straight."""
+
+    observation_kind = "image"
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        self.seen: list[np.ndarray] = []
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        self.seen.append(observation)
+        return np.array([0.5, 0.5])
+
+
+def test_image_pursuers_get_camera_images() -> None:
+    pursuer = _ImagePursuer()
+    env = EvaderEnv(pursuer=pursuer, camera="omnidirectional", start=(1.0, 3.0))
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(2))
+    assert len(pursuer.seen) == 5
+    assert all(im.shape == (480, 640, 3) and im.dtype == np.uint8 and im.any() for im in pursuer.seen)
+
+
+def test_optimal_evader_preset_runs() -> None:
+    env = PursuerEnv(evader="optimal", start=(2.0, 2.0), max_time=0.1)
+    env.reset(seed=0)
+    assert isinstance(env.evader, OptimalEvader)
+    env.step(np.array([1.0, -1.0]))
+
+
+@pytest.mark.parametrize("make, who", [(EvaderEnv, "evader_0"), (PursuerEnv, "pursuer_0")])
+@pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.0, -np.inf], [1.0], np.zeros((2, 2))])
+def test_bad_actions(make, who: str, bad) -> None:
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=who):
+        env.step(np.asarray(bad))
+
+
+def test_step_after_end_and_before_reset() -> None:
+    env = EvaderEnv(max_time=0.01)
+    with pytest.raises(EpisodeEndedError, match="reset"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    _, _, terminated, truncated, _ = env.step(np.zeros(2))
+    assert truncated and not terminated
+    with pytest.raises(EpisodeEndedError, match="ended"):
+        env.step(np.zeros(2))
+
+
+def test_bad_policies_are_rejected() -> None:
+    with pytest.raises(ValueError, match="pursuer"):
+        EvaderEnv(pursuer="telepathic")
+    with pytest.raises(ValueError, match="evader"):
+        PursuerEnv(evader=object())
+
+
+def test_evader_actions_are_clipped_to_the_unit_disc() -> None:
+    a, b = EvaderEnv(start=(0.0, 4.0)), EvaderEnv(start=(0.0, 4.0))
+    a.reset(seed=0)
+    b.reset(seed=0)
+    oa = a.step(np.array([3.0, 4.0], dtype=np.float32))[0]
+    ob = b.step(np.array([0.6, 0.8]))[0]
+    np.testing.assert_array_equal(oa, ob)
+
+
+@pytest.mark.parametrize("make", [lambda: EvaderEnv(), lambda: PursuerEnv(pursuer_obs="image")])
+def test_pickle_round_trip(make) -> None:
+    env = make()
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    clone = pickle.loads(pickle.dumps(env))
+    action = np.array([0.3, -0.2], dtype=np.float32)
+    oa, ob = env.step(action)[0], clone.step(action)[0]
+    assert oa.tobytes() == ob.tobytes()
+
+
+def _run_sb3_vec_env(cls, **kwargs) -> None:
+    venv = cls([lambda: EvaderEnv(max_time=0.3)] * 2, **kwargs)
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (2, 9)
+    dones = 0
+    for _ in range(40):  # the episodes end at 0.3 s: SB3 auto-resets them
+        obs, rew, done, infos = venv.step(np.tile([0.2, 0.9], (2, 1)).astype(np.float32))
+        dones += int(done.sum())
+        assert np.all(np.isfinite(obs)) and np.all(rew >= 0)
+        for i in np.flatnonzero(done):
+            assert infos[i]["terminal_observation"].shape == (9,)
+    assert dones >= 2
+    venv.close()
+
+
+def test_sb3_dummy_and_subproc_vec_envs() -> None:
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    _run_sb3_vec_env(vec_env.DummyVecEnv)
+    _run_sb3_vec_env(vec_env.SubprocVecEnv, start_method="fork")
+
+
+@pytest.mark.slow
+def test_sb3_subproc_vec_env_spawn() -> None:
+    """Spawned workers unpickle the env factory (the SubprocVecEnv default on macOS and Windows)."""
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    _run_sb3_vec_env(vec_env.SubprocVecEnv, start_method="spawn")

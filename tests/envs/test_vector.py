@@ -1,0 +1,159 @@
+"""The native vector envs: spaces, NEXT_STEP autoreset, agreement with the single env, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
+from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
+from pursuit_env.game import partition
+
+
+def test_spaces_and_metadata() -> None:
+    venv = EvaderVectorEnv(5)
+    single = EvaderEnv()
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert venv.single_observation_space == single.observation_space
+    assert venv.single_action_space == single.action_space
+    assert venv.observation_space.shape == (5, 9) and venv.action_space.shape == (5, 2)
+    obs, info = venv.reset(seed=0)
+    assert venv.observation_space.contains(obs)
+    assert info["reduced_state"].shape == (5, 2) and info["_capture_time"].dtype == bool
+    pvenv = PursuerVectorEnv(3)
+    assert pvenv.single_observation_space == PursuerEnv().observation_space
+    assert pvenv.observation_space.contains(pvenv.reset(seed=0)[0])
+
+
+def test_matches_the_single_env_step_for_step() -> None:
+    """Same start, same evader actions: the vectorized feedback pursuer plays exactly as EvaderEnv's."""
+    start = (1.2, 3.1)
+    venv = EvaderVectorEnv(3, start=start)
+    single = EvaderEnv(start=start)
+    vobs, _ = venv.reset(seed=0)
+    sobs, _ = single.reset(seed=0)
+    action = np.array([0.7, 0.5])
+    for _ in range(2000):
+        np.testing.assert_allclose(vobs[0], sobs, rtol=1e-5, atol=1e-6)
+        vobs, vrew, vterm, vtrunc, vinfo = venv.step(np.tile(action, (3, 1)))
+        sobs, srew, sterm, strunc, sinfo = single.step(action)
+        np.testing.assert_allclose(vinfo["reduced_state"][0], sinfo["reduced_state"], atol=1e-9)
+        assert vrew[0] == pytest.approx(srew, abs=1e-9)
+        assert (vterm[0], vtrunc[0]) == (sterm, strunc)
+        if sterm or strunc:
+            break
+    assert sterm
+    assert vinfo["_capture_time"][0] and vinfo["capture_time"][0] == pytest.approx(sinfo["capture_time"], abs=1e-9)
+    assert vinfo["region"][0] == partition.REGION_CAPTURED
+
+
+def test_next_step_autoreset() -> None:
+    venv = EvaderVectorEnv(4, max_time=0.05, dt=0.01)
+    obs, _ = venv.reset(seed=1)
+    a = np.zeros((4, 2))
+    for _ in range(5):
+        obs, rew, term, trunc, info = venv.step(a)
+    assert np.all(trunc) and not np.any(term)
+    assert np.all(info["_capture_time"]) and np.all(np.isnan(info["capture_time"]))
+    ended_obs = obs.copy()
+    obs, rew, term, trunc, info = venv.step(np.full((4, 2), np.float32(0.9)))  # ignored: the games reset
+    assert np.all(rew == 0) and not np.any(term | trunc)
+    assert np.all(info["time"] == 0) and np.all(obs[:, 8] == 0)
+    assert not np.allclose(obs[:, :2], ended_obs[:, :2])
+    r = np.hypot(info["reduced_state"][:, 0], info["reduced_state"][:, 1])
+    assert np.all((r >= 1.05) & (r <= 5.0))
+    obs, rew, *_ = venv.step(a)
+    np.testing.assert_allclose(rew, 0.01)
+
+
+def test_capture_terminates_and_only_that_game_resets() -> None:
+    starts = np.array([[0.0, 1.01], [0.0, 4.0]])
+    venv = EvaderVectorEnv(2)
+    venv.reset(seed=0, options={"start": starts})
+    _, rew, term, trunc, info = venv.step(np.array([[0.0, -1.0], [0.0, 1.0]]))
+    assert term.tolist() == [True, False] and not trunc.any()
+    assert rew[0] == pytest.approx(0.01 / 1.5, abs=1e-9) and rew[1] == pytest.approx(0.01)
+    assert info["capture_time"][0] == pytest.approx(0.01 / 1.5, abs=1e-9) and np.isnan(info["capture_time"][1])
+    _, rew, term, _, info = venv.step(np.zeros((2, 2)))
+    assert rew[0] == 0.0 and info["time"][0] == 0.0 and info["time"][1] == pytest.approx(0.02)
+
+
+def test_same_seed_same_rollout() -> None:
+    def rollout(seed: int) -> np.ndarray:
+        venv = PursuerVectorEnv(50, max_time=0.5)
+        obs, _ = venv.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        out = [obs]
+        for _ in range(80):
+            out.append(venv.step(rng.uniform(-1, 1, (50, 2)))[0])
+        return np.array(out)
+
+    a, b = rollout(3), rollout(3)
+    assert a.tobytes() == b.tobytes()
+    assert a.tobytes() != rollout(4).tobytes()
+
+
+def test_pursuer_vector_rewards_and_random_evader_speeds() -> None:
+    venv = PursuerVectorEnv(200)
+    venv.reset(seed=0)
+    _, rew, *_ = venv.step(np.zeros((200, 2)))
+    np.testing.assert_allclose(rew, -0.01)
+    speed = np.hypot(venv._velocity[:, 0], venv._velocity[:, 1])
+    assert np.all((speed >= 0.3 * 0.5 - 1e-12) & (speed <= 0.5 + 1e-12))
+
+
+def test_observations_follow_evader_observation_vector() -> None:
+    venv = EvaderVectorEnv(64)
+    obs, _ = venv.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        obs, _, _, _, info = venv.step(rng.uniform(-1, 1, (64, 2)))
+    for i in range(64):
+        d = {"reduced_state": info["reduced_state"][i], "last_wheel_speeds": venv.last_u[i], "time": info["time"][i]}
+        np.testing.assert_allclose(obs[i], sp.evader_observation_vector(d, venv.params, venv.max_time), atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [(np.zeros((3, 2)), "shape"), (np.array([[np.nan, 0.0]] * 4), "finite"), (np.zeros(8), "shape")],
+)
+def test_bad_actions(bad: np.ndarray, match: str) -> None:
+    venv = EvaderVectorEnv(4)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        venv.step(bad)
+
+
+def test_bad_construction() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        EvaderVectorEnv(0)
+    with pytest.raises(ValueError, match="feedback"):
+        EvaderVectorEnv(2, pursuer="pure-pursuit")
+    with pytest.raises(ValueError, match="state"):
+        PursuerVectorEnv(2, pursuer_obs="image")
+    with pytest.raises(RuntimeError, match="reset"):
+        EvaderVectorEnv(2).step(np.zeros((2, 2)))
+
+
+@pytest.mark.slow
+def test_hundred_thousand_games() -> None:
+    venv = EvaderVectorEnv(100_000)
+    obs, _ = venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        obs, rew, term, trunc, _ = venv.step(rng.uniform(-1, 1, (100_000, 2)))
+    assert obs.shape == (100_000, 9) and np.all(np.isfinite(obs))
+
+
+def test_reset_games_is_a_same_step_reset() -> None:
+    venv = EvaderVectorEnv(3, max_time=0.01)
+    venv.reset(seed=0)
+    _, _, _, trunc, _ = venv.step(np.zeros((3, 2)))
+    assert trunc.all()
+    obs = venv.reset_games(np.array([1]))
+    assert obs[1, 8] == 0.0 and obs[0, 8] == 1.0
+    _, rew, _, trunc, info = venv.step(np.zeros((3, 2)))
+    assert rew[1] == pytest.approx(0.01) and trunc[1]  # game 1 was stepped, not reset again
+    assert rew[0] == 0.0 and info["time"][0] == 0.0  # game 0 took its NEXT_STEP autoreset
