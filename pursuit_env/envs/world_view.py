@@ -7,6 +7,7 @@ in the pursuer's reduced frame (R_R tinted, the singular surfaces drawn), and th
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 
@@ -34,7 +35,7 @@ _EVADER = (200, 60, 40)
 _CAPTURE = (220, 40, 40)
 _FOV = (255, 236, 120)
 _PARTITION = (90, 90, 90)
-_ROTATE_TINT = np.array([228, 222, 250], dtype=np.float32)
+_ROTATE_TINT_BGR = (228, 222, 250)
 
 
 class _View:
@@ -80,25 +81,48 @@ def _mirrors(curve: np.ndarray) -> list[np.ndarray]:
     return [curve * np.array([sx, sy]) for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
 
 
-def _draw_partition(img: np.ndarray, view: _View, params: GameParams, pose: np.ndarray, r_max: float) -> None:
-    """Tint R_R and draw the singular surfaces (TS, BS, US, DS, tributary boundary) in the pursuer's frame."""
-    n = 96  # coarse grid: classify is vectorized but a full-resolution map would cost ~50 ms
-    g = (np.arange(n) + 0.5) * (view.size / n)
-    uu, vv = np.meshgrid(g, g)
-    q = kin.world_to_reduced(pose, view.world_of_pixels(uu, vv))
-    rotate = (partition.classify(q, params) == partition.REGION_ROTATE).astype(np.float32)
-    mask = cv2.resize(rotate, (view.size, view.size), interpolation=cv2.INTER_LINEAR)[..., None] * 0.45
-    img[...] = (img * (1.0 - mask) + _ROTATE_TINT * mask).astype(np.uint8)
+@functools.lru_cache(maxsize=16)
+def _partition_geometry(params: GameParams) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Region I as reduced-frame polygons (its four mirror images) and the singular surfaces' curves.
+
+    Region I (quadrant 1) is bounded by the usable part from (0, l) to the BUP, the barrier up to the Lemma 1
+    point, the TS back to (0, y_c) and the axis; R_S is Region I and the US, so everything else outside the
+    capture circle is R_R. Computed once per parameter set.
+    """
+    up = partition.usable_part(params, 40)
+    bs = partition.barrier_surface(params, 10)
+    ts = partition.transition_surface(params, 80)[::-1]
+    region_one = np.vstack([up, bs[1:], ts[1:], [[0.0, params.l]]])
+    half = np.vstack([region_one, (region_one * [-1.0, 1.0])[::-1]])
+    polygons = [half, half * [1.0, -1.0]]
     curves = [
         partition.transition_surface(params),
         partition.barrier_surface(params),
         partition.tributary_boundary(params),
-        partition.universal_surface(params, r_max),
-        partition.dispersal_surface(params, r_max),
     ]
-    for curve in curves:
-        for m in _mirrors(curve):
-            _polyline(img, view, kin.reduced_to_world(pose, m), _PARTITION, 1)
+    return polygons, [m for c in curves for m in _mirrors(c)]
+
+
+def _draw_partition(img: np.ndarray, view: _View, params: GameParams, pose: np.ndarray, r_max: float) -> None:
+    """Tint R_R and draw the singular surfaces (TS, BS, US, DS, tributary boundary) in the pursuer's frame.
+
+    Polygon fills: the whole view is tinted as R_R, then Region I (four mirror images) and the capture disc
+    are filled back with the background, so a frame costs well under a millisecond.
+    """
+    polygons, curves = _partition_geometry(params)
+    tinted = img.copy()
+    tinted[...] = _ROTATE_TINT_BGR
+    for poly in polygons:
+        cv2.fillPoly(tinted, [view.fixed(kin.reduced_to_world(pose, poly)).reshape(-1, 1, 2)], _BG, cv2.LINE_AA,
+                     _SHIFT)
+    _circle(tinted, view, pose[:2], params.l, _BG, -1)
+    cv2.addWeighted(tinted, 0.45, img, 0.55, 0.0, dst=img)
+    lines = curves + [
+        m for c in (partition.universal_surface(params, r_max), partition.dispersal_surface(params, r_max))
+        for m in _mirrors(c)
+    ]
+    pts = [view.fixed(kin.reduced_to_world(pose, m)).reshape(-1, 1, 2) for m in lines]
+    cv2.polylines(img, pts, False, _PARTITION, 1, cv2.LINE_AA, _SHIFT)
 
 
 def _draw_fov(img: np.ndarray, view: _View, camera: Camera, pose: np.ndarray, reach: float) -> None:

@@ -1,0 +1,584 @@
+"""The visual pursuer: the Theorem 1 law on the evader state estimated from camera images (Sec. 4, Algorithm 1).
+
+Pipeline per frame (docs/visual.md): detect and identify the coloured markers (``MarkerTracker``), turn
+their centroids into 1D projective points (``[u_n, 1]``, Eq. 23, or ``[sin t, cos t]``), estimate the pose
+of the current view C3 with the 1D trifocal tensor against the two auxiliary views of the initialization
+(Eqs. 24-29), smooth the estimated evader position with a Kalman filter in the pursuer's odometry frame
+(its own commanded wheel speeds, Eq. 3: no ground truth), and apply ``feedback_wheel_speeds`` (Theorem 1).
+
+The pursuer sees only the uint8 image it is given; its episode record holds its estimates, and
+``join_truth`` adds the true reduced state from the simulator's ``Episode`` for evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from policies.base import PolicyBase
+from policies.pursuers import feedback_wheel_speeds
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, OmnidirectionalCamera, PinholeCamera
+from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, render_markers
+from pursuit_env.game.kinematics import ddr_pose_after, twist_to_wheel_speeds
+from pursuit_env.params import GameParams
+from pursuit_env.vision.detection import MarkerDetector, MarkerTracker, detect_markers
+from pursuit_env.vision.trifocal import TrifocalEstimator, points_from_bearings, points_from_pixels
+
+try:  # the env engineer's sensor (same render signature); a private copy if it is not importable
+    from pursuit_env.envs.spaces import MarkerSensor
+except ImportError:  # pragma: no cover - exercised only without pursuit_env.envs
+
+    @dataclass(frozen=True)
+    class MarkerSensor:  # type: ignore[no-redef]
+        """The pursuer's camera with the evader's marker pattern: the ``ImageSensor`` of ``simulate``."""
+
+        camera: Camera
+        pattern: MarkerPattern = MarkerPattern()
+        noise: ImageNoise | None = None
+
+        def render(
+            self, pursuer_pose: np.ndarray, evader_position: np.ndarray, evader_heading: float, rng: Any
+        ) -> np.ndarray:
+            return render_markers(
+                self.camera, self.pattern, pursuer_pose, evader_position, evader_heading, noise=self.noise, rng=rng
+            )
+
+
+DEFAULT_NOISE = ImageNoise(pixel_std=0.5)
+"""The visual pursuer's default image noise: 0.5 px std on every marker centre (the issue's reference)."""
+DEFAULT_AUX_FRAMES = 400
+"""Frames averaged per auxiliary view at initialization (offline: the robot stands still; noise / 20)."""
+OVERLAP_MARGIN_PX = 1.5
+"""Two markers closer than the sum of their image radii plus this (px; anti-aliased rims, the detector's
+gate) overlap: the nearer disc covers the farther one and biases both centroids, so both are dropped."""
+RENDER_FLOOR_PX = 0.05
+"""Centroid error (px) of the noise-free renderer + detector (sub-pixel disc drawing), the filter's floor."""
+
+ESTIMATORS: dict[str, tuple[str, bool]] = {
+    "constrained": ("constrained", True),
+    "constrained-linear": ("constrained", False),
+    "svd": ("svd", False),
+    "svd-refined": ("svd", True),
+}
+"""Estimator names: the Eq. 26-constrained tensor with Gauss-Newton (default), without it, the paper's plain
+SVD tensor (Eqs. 24-28), and the SVD tensor followed by Gauss-Newton."""
+
+# Status codes of one frame (episode record "status"); what the pursuer does in each case.
+STATUS_OK = 0  # estimate accepted: Theorem 1 on the filtered state
+STATUS_DEGENERATE = 1  # Algorithm 1, step 7: E > threshold or C3 = C1/C2: drive straight (+Vp, +Vp)
+STATUS_FEW_MARKERS = 2  # some markers, too few to estimate: Theorem 1 on (predicted range, measured bearing)
+STATUS_OUT_OF_VIEW = 3  # no marker: rotate in place towards where the evader was last seen
+STATUS_FAILED = 4  # estimator failed / non-finite: Theorem 1 on the filter prediction (else drive straight)
+STATUS_REJECTED = 5  # estimate far outside the filter's gate: Theorem 1 on the filter prediction
+STATUS_NAMES = {
+    STATUS_OK: "ok",
+    STATUS_DEGENERATE: "degenerate",
+    STATUS_FEW_MARKERS: "few_markers",
+    STATUS_OUT_OF_VIEW: "out_of_view",
+    STATUS_FAILED: "failed",
+    STATUS_REJECTED: "rejected",
+}
+
+
+# --------------------------------------------------------------------------------------------------
+# Filter: constant-velocity Kalman filter of the evader in the pursuer's odometry frame
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Kalman filter of the evader's position in the odometry frame (docs/visual.md, "Filter").
+
+    Attributes:
+        accel_density: white-acceleration spectral density q (m^2/s^3) of the evader's constant-velocity
+            model (a heading change of the unpredictable evader, ~0.25 m/s every ~0.5 s, is q ~ 0.1).
+        range_gain: radial measurement std = range_gain * sigma_b * r^2 / pattern width (depth from the
+            pattern's angular size).
+        bearing_gain: lateral measurement std = bearing_gain * sigma_b * r.
+
+    The defaults were tuned on the Sec. 6.2/6.3 games at 0.5 px (docs/visual.md): a small q and generous
+    measurement stds smooth the bearing over ~0.3 s, which is what the sampled-data law needs (each step it
+    rotates by the estimated angle to the axis, so bearing jitter of d rad costs b d / dt of forward speed).
+        gate: Mahalanobis distance (chi, 2 DOF) beyond which a measurement is rejected.
+        max_rejections: consecutive rejections after which the filter restarts from the measurement.
+    """
+
+    accel_density: float = 0.03
+    range_gain: float = 2.0
+    bearing_gain: float = 2.0
+    gate: float = 8.0
+    max_rejections: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("accel_density", "range_gain", "bearing_gain", "gate"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"FilterConfig.{name} must be a positive finite number, got {value!r}")
+        if isinstance(self.max_rejections, bool) or not isinstance(self.max_rejections, int) or self.max_rejections < 1:
+            raise ValueError(f"FilterConfig.max_rejections must be a positive int, got {self.max_rejections!r}")
+
+
+class EvaderFilter:
+    """Constant-velocity Kalman filter of the evader's odometry-frame position p and velocity v.
+
+    The measurement is the trifocal estimate (x, y) in the reduced frame mapped to the odometry frame
+    through the pursuer's dead-reckoned pose, with a covariance that is diagonal along / across the line
+    of sight (std ``sigma_r``, ``sigma_t``). Plain floats: a 4-state filter is cheaper than numpy calls.
+    """
+
+    def __init__(self, config: FilterConfig) -> None:
+        self.config = config
+        self.reset()
+
+    def reset(self) -> None:
+        self.initialized = False
+        self.x = np.zeros(4)
+        self.P = np.eye(4)
+        self.rejections = 0
+
+    def start(self, p: np.ndarray, pos_cov: np.ndarray, v_std: float) -> None:
+        self.x = np.array([p[0], p[1], 0.0, 0.0])
+        self.P = np.zeros((4, 4))
+        self.P[:2, :2] = pos_cov
+        self.P[2, 2] = self.P[3, 3] = v_std**2
+        self.initialized = True
+        self.rejections = 0
+
+    def predict(self, dt: float) -> None:
+        if not self.initialized:
+            return
+        q = self.config.accel_density
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        self.x = F @ self.x
+        Q1 = np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]]) * q
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = Q1
+        Q[np.ix_([1, 3], [1, 3])] = Q1
+        self.P = F @ self.P @ F.T + Q
+
+    def update(self, z: np.ndarray, R: np.ndarray) -> bool:
+        """Fuse a position measurement z (2,) with covariance R; False if it fell outside the gate."""
+        innov = z - self.x[:2]
+        S = self.P[:2, :2] + R
+        Sinv = np.linalg.inv(S)
+        d2 = float(innov @ Sinv @ innov)
+        if d2 > self.config.gate**2:
+            self.rejections += 1
+            return False
+        K = self.P[:, :2] @ Sinv
+        self.x = self.x + K @ innov
+        self.P = self.P - K @ self.P[:2, :]
+        self.P = 0.5 * (self.P + self.P.T)
+        self.rejections = 0
+        return True
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.x[:2].copy()
+
+
+def line_of_sight_covariance(direction: np.ndarray, sigma_r: float, sigma_t: float) -> np.ndarray:
+    """2x2 covariance with std sigma_r along the unit vector ``direction`` and sigma_t across it."""
+    c, s = float(direction[0]), float(direction[1])
+    a, b = sigma_r**2, sigma_t**2
+    return np.array([[a * c * c + b * s * s, (a - b) * c * s], [(a - b) * c * s, a * s * s + b * c * c]])
+
+
+# --------------------------------------------------------------------------------------------------
+# The pursuer
+# --------------------------------------------------------------------------------------------------
+
+
+def _make_camera(camera: str | Camera) -> Camera:
+    if isinstance(camera, str):
+        if camera == "conventional":
+            return PinholeCamera.default()
+        if camera == "conventional-narrow":
+            return PinholeCamera.narrow()
+        if camera in ("omnidirectional", "omni"):
+            return OmnidirectionalCamera()
+        raise ValueError(
+            f"camera must be 'conventional', 'conventional-narrow', 'omnidirectional' or a camera, got {camera!r}"
+        )
+    if not isinstance(camera, (PinholeCamera, OmnidirectionalCamera)):
+        raise ValueError(f"camera must be a PinholeCamera or OmnidirectionalCamera, got {type(camera).__name__}")
+    return camera
+
+
+def _check_distance(value: float, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"VisualPursuer: {name} must be a positive finite distance (m), got {value!r}")
+    return float(value)
+
+
+def aux_camera_pose(d: float, mount_offset: float) -> np.ndarray:
+    """Pursuer pose whose camera is ``d`` straight in front of an evader at the origin with body heading
+    pi/2 (facing +y), looking at it (Algorithm 1's C1 / C2, relative to the evader's body)."""
+    return np.array([0.0, d + mount_offset, -math.pi / 2])
+
+
+class VisualPursuer(PolicyBase):
+    """Theorem 1 on the evader state estimated from images with the 1D trifocal tensor (Algorithm 1).
+
+    Args:
+        camera: "conventional" (pinhole, half-FOV 65 deg > S), "conventional-narrow" (40 deg),
+            "omnidirectional", or a camera model.
+        estimator: a name of ``ESTIMATORS`` ("constrained" default; "svd" is the paper's).
+        pattern: the evader's marker pattern (default: 0.6 m, 9 markers).
+        noise: image noise of the sensor (default 0.5 px; ``None`` for noise-free images).
+        d_e, d_i: Algorithm 1's distances: I2 at d_e, I1 at d_e + d_i in front of the evader (1 m, 1 m).
+        aux_frames: images averaged per auxiliary view at initialization.
+        filter: a ``FilterConfig`` for the Kalman filter, or ``None`` for the paper's memoryless estimate.
+        intrinsics: ``None`` (the conventional camera's true (fx, u0)) or ``(fx, u0)``, e.g. from the
+            self-calibration of Algorithm 1 step 3 (issue 5). Conventional cameras only.
+        e_threshold: the transfer-error threshold of Algorithm 1 (rad).
+    """
+
+    observation_kind = "image"
+
+    def __init__(
+        self,
+        camera: str | Camera = "conventional",
+        estimator: str = "constrained",
+        *,
+        pattern: MarkerPattern | None = None,
+        noise: ImageNoise | None = DEFAULT_NOISE,
+        d_e: float = 1.0,
+        d_i: float = 1.0,
+        aux_frames: int = DEFAULT_AUX_FRAMES,
+        filter: FilterConfig | None = FilterConfig(),  # noqa: A002 - the paper's word
+        intrinsics: tuple[float, float] | None = None,
+        e_threshold: float | None = None,
+    ) -> None:
+        self.camera = _make_camera(camera)
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"VisualPursuer: estimator must be one of {sorted(ESTIMATORS)}, got {estimator!r}")
+        self.estimator_name = estimator
+        self.pattern = pattern if pattern is not None else MarkerPattern()
+        if not isinstance(self.pattern, MarkerPattern):
+            raise ValueError(f"VisualPursuer: pattern must be a MarkerPattern, got {type(pattern).__name__}")
+        if noise is not None and not isinstance(noise, ImageNoise):
+            raise ValueError(f"VisualPursuer: noise must be an ImageNoise or None, got {type(noise).__name__}")
+        self.sensor = MarkerSensor(self.camera, self.pattern, noise)
+        self.d_e = _check_distance(d_e, "d_e")
+        self.d_i = _check_distance(d_i, "d_i")
+        if isinstance(aux_frames, bool) or not isinstance(aux_frames, int) or aux_frames < 1:
+            raise ValueError(f"VisualPursuer: aux_frames must be a positive int, got {aux_frames!r}")
+        self.aux_frames = aux_frames
+        if filter is not None and not isinstance(filter, FilterConfig):
+            raise ValueError(f"VisualPursuer: filter must be a FilterConfig or None, got {filter!r}")
+        self.filter_config = filter
+        self.conventional = isinstance(self.camera, PinholeCamera)
+        if intrinsics is None:
+            self.intrinsics = (float(self.camera.fx), float(self.camera.u0)) if self.conventional else None
+        else:
+            if not self.conventional:
+                raise ValueError("VisualPursuer: intrinsics (fx, u0) apply to the conventional camera only")
+            fx, u0 = (float(v) for v in intrinsics)
+            if not (math.isfinite(fx) and fx > 0 and math.isfinite(u0)):
+                raise ValueError(f"VisualPursuer: intrinsics must be (fx > 0, u0) finite, got {intrinsics!r}")
+            self.intrinsics = (fx, u0)
+        method, refine = ESTIMATORS[estimator]
+        kwargs: dict[str, Any] = {} if e_threshold is None else {"e_threshold": float(e_threshold)}
+        self.estimator = TrifocalEstimator(self.d_e, self.d_i, method=method, refine=refine, **kwargs)
+        self.detector = MarkerDetector.from_pattern(self.pattern)
+        self.tracker = MarkerTracker(self.detector)
+        self.filter = EvaderFilter(filter) if filter is not None else None
+        self._aux_key: tuple | None = None
+
+    def __repr__(self) -> str:
+        kind = "conventional" if self.conventional else "omnidirectional"
+        return f"VisualPursuer(camera={kind!r}, estimator={self.estimator_name!r})"
+
+    # --- 1D points -------------------------------------------------------------------------------
+
+    def points_1d(self, pixels: np.ndarray) -> np.ndarray:
+        """1D projective points (K, 2) of marker centroids (K, 2): ``[u_n, 1]`` (Eq. 23) or ``[sin t, cos t]``."""
+        if self.conventional:
+            fx, u0 = self.intrinsics
+            return points_from_pixels(pixels[:, 0], fx, u0)
+        return points_from_bearings(self.camera.pixel_to_bearing(pixels))
+
+    @property
+    def bearing_std(self) -> float:
+        """Bearing noise (rad) of one marker at the image centre: pixel std over the focal length."""
+        px = max(self.sensor.noise.pixel_std if self.sensor.noise is not None else 0.0, RENDER_FLOOR_PX)
+        if self.conventional:
+            return px / self.intrinsics[0]
+        cam = self.camera
+        return px / (cam.gamma * float(cam.radius_at_elevation(0.0)))
+
+    # --- Algorithm 1, initialization ---------------------------------------------------------------
+
+    def auxiliary_pixels(self, distance: float, rng: np.random.Generator | None) -> np.ndarray:
+        """Marker centroids (K, 2) of the view ``distance`` in front of the evader, averaged over
+        ``aux_frames`` images (NaN for markers seen in fewer than half of them)."""
+        pose = aux_camera_pose(distance, self.camera.mount_offset)
+        noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
+        frames = self.aux_frames if noisy else 1
+        acc = np.zeros((self.detector.n_markers, 2))
+        seen = np.zeros(self.detector.n_markers)
+        for _ in range(frames):
+            img = self.sensor.render(pose, np.zeros(2), math.pi / 2, rng)
+            px = detect_markers(img, self.detector)
+            ok = np.isfinite(px[:, 0])
+            acc[ok] += px[ok]
+            seen += ok
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = acc / seen[:, None]
+        out[seen < 0.5 * frames] = np.nan
+        keep = self.separated(out, distance)
+        if np.count_nonzero(keep) < self.estimator.min_points:  # too crowded to be choosy
+            return out
+        return np.where(keep[:, None], out, np.nan)
+
+    def marker_radius_px(self, distance: float) -> float:
+        """Image radius (px) of a marker ``distance`` metres away, as the renderer clips it."""
+        d = max(distance, 1e-3)
+        cam = self.camera
+        scale = cam.fx / d if self.conventional else cam.gamma / (cam.xi * d)
+        return min(max(self.pattern.marker_radius * scale, MIN_RADIUS_PX), MAX_RADIUS_PX)
+
+    def separated(self, pixels: np.ndarray, distance: float) -> np.ndarray:
+        """Mask (K,) of detected markers whose disc overlaps no other's, for a pattern ``distance`` away
+        (its nearest markers at distance minus the pattern's circumradius)."""
+        near = distance - self.pattern.scale / math.sqrt(3.0)
+        limit = 2.0 * self.marker_radius_px(near) + OVERLAP_MARGIN_PX
+        ok = np.isfinite(pixels[:, 0])
+        p = np.where(ok[:, None], pixels, 1e9 * np.arange(1, len(pixels) + 1)[:, None])
+        d2 = np.sum((p[:, None, :] - p[None, :, :]) ** 2, axis=-1)
+        np.fill_diagonal(d2, np.inf)
+        return ok & (np.min(d2, axis=1) >= limit * limit)
+
+    def initialize(self, rng: np.random.Generator | None) -> None:
+        """Algorithm 1, steps 1-2 and 4-5: the auxiliary images I1 (C1, d_e + d_i) and I2 (C2, d_e)."""
+        u = self.points_1d(self.auxiliary_pixels(self.d_e + self.d_i, rng))
+        v = self.points_1d(self.auxiliary_pixels(self.d_e, rng))
+        self.aux_points = (u, v)
+        self.aux_bearings = np.arctan2(np.stack([u[:, 0], v[:, 0]]), np.stack([u[:, 1], v[:, 1]]))
+        self.estimator.initialize(u, v)
+
+    def coincides_with_auxiliary_view(self, w: np.ndarray) -> bool:
+        """Algorithm 1's degenerate case, tested directly: the current 1D points (K, 2) equal those of I1
+        or I2 (mean bearing difference below twice the bearing noise). Both estimators' linear steps are
+        singular there (for the constrained one, w = v zeroes the cos(phi3) column of Eq. 26's system)."""
+        t = np.arctan2(w[:, 0], w[:, 1])
+        with np.errstate(invalid="ignore"):
+            d = np.abs(t[None, :] - self.aux_bearings)
+        ok = np.isfinite(d)
+        n = ok.sum(axis=1)
+        if not np.any(n >= self.estimator.min_points):
+            return False
+        mean = np.where(n > 0, np.where(ok, d, 0.0).sum(axis=1) / np.maximum(n, 1), np.inf)
+        return bool(np.min(np.where(n >= self.estimator.min_points, mean, np.inf)) < 2.0 * self.bearing_std)
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        super().reset(params, rng, dt)
+        init_rng, self._law_rng = rng.spawn(2)
+        self.initialize(init_rng)
+        self.tracker.reset()
+        if self.filter is not None:
+            self.filter.reset()
+        self.pose = np.array([0.0, 0.0, math.pi / 2])  # odometry: the pursuer's own frame
+        self._last_seen: np.ndarray | None = None  # odometry-frame position of the last estimate
+        self._log: dict[str, list] = {k: [] for k in ("raw", "state", "status", "n_visible", "E", "u")}
+
+    # --- the control loop (Algorithm 1, steps 6-9) ---------------------------------------------------
+
+    def _to_odometry(self, q: np.ndarray) -> np.ndarray:
+        xp, yp, th = self.pose
+        s, c = math.sin(th), math.cos(th)
+        return np.array([xp + q[0] * s + q[1] * c, yp - q[0] * c + q[1] * s])
+
+    def _to_reduced(self, p: np.ndarray) -> np.ndarray:
+        xp, yp, th = self.pose
+        dx, dy = p[0] - xp, p[1] - yp
+        s, c = math.sin(th), math.cos(th)
+        return np.array([dx * s - dy * c, dx * c + dy * s])
+
+    def _measurement_cov(self, q: np.ndarray) -> np.ndarray:
+        cfg = self.filter_config
+        r = max(math.hypot(q[0], q[1]), 1e-6)
+        sb = self.bearing_std
+        sigma_r = cfg.range_gain * sb * r * r / self.pattern.scale
+        sigma_t = cfg.bearing_gain * sb * r
+        xp, yp, th = self.pose
+        d_odo = (self._to_odometry(q) - np.array([xp, yp])) / r
+        return line_of_sight_covariance(d_odo, sigma_r, sigma_t)
+
+    def _predicted_state(self) -> np.ndarray | None:
+        """Reduced state predicted from the filter (or the last sighting) by odometry; None if never seen."""
+        if self.filter is not None and self.filter.initialized:
+            return self._to_reduced(self.filter.position)
+        if self._last_seen is not None:
+            return self._to_reduced(self._last_seen)
+        return None
+
+    def _law(self, q: np.ndarray) -> np.ndarray:
+        sign = 1.0
+        if q[1] == 0.0:
+            sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
+        return feedback_wheel_speeds(q, self.params, self.dt, sign)
+
+    def _rotate_towards(self, q: np.ndarray | None) -> np.ndarray:
+        """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""
+        side = -1.0 if q is None or q[0] < 0 else 1.0  # x > 0: evader on the right, turn clockwise
+        return twist_to_wheel_speeds(0.0, -side * self.params.omega_max, self.params.b)
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        image = observation
+        if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+            raise ValueError(
+                f"VisualPursuer.act needs a uint8 (H, W, 3) image, got {getattr(image, 'dtype', type(image))} "
+                f"{getattr(image, 'shape', '')}"
+            )
+        if image.shape[:2] != (self.camera.height, self.camera.width):
+            raise ValueError(
+                f"VisualPursuer.act: image is {image.shape[1]}x{image.shape[0]}, "
+                f"the camera is {self.camera.width}x{self.camera.height}"
+            )
+        pixels = self.tracker.update(image)
+        w = self.points_1d(pixels)
+        visible = np.isfinite(w[:, 0])
+        n_visible = int(np.count_nonzero(visible))
+        raw = np.full(2, np.nan)
+        E = math.nan
+        mount = np.array([0.0, self.camera.mount_offset])
+        if n_visible >= self.estimator.min_points and self.coincides_with_auxiliary_view(w):
+            status = STATUS_DEGENERATE
+        elif n_visible >= self.estimator.min_points:
+            res = self._estimate(pixels, w, visible, n_visible)
+            E = res.transfer_error
+            if res.ok and res.degenerate:
+                status = STATUS_DEGENERATE if self.estimator.method == "svd" else STATUS_OK
+            elif res.ok:
+                status = STATUS_OK
+            elif res.degenerate:
+                status = STATUS_DEGENERATE
+            else:
+                status = STATUS_FAILED
+            if res.ok:
+                raw = res.position + mount
+        elif n_visible > 0:
+            status = STATUS_FEW_MARKERS
+        else:
+            status = STATUS_OUT_OF_VIEW
+
+        q: np.ndarray | None = None
+        if status == STATUS_OK:
+            q = raw
+            if self.filter is not None:
+                z = self._to_odometry(raw)
+                R = self._measurement_cov(raw)
+                f = self.filter
+                if not f.initialized or f.rejections >= self.filter_config.max_rejections:
+                    f.start(z, R, self.params.v_evader)
+                    q = self._to_reduced(f.position)
+                elif f.update(z, R):
+                    q = self._to_reduced(f.position)
+                else:
+                    status = STATUS_REJECTED
+                    q = self._to_reduced(f.position)
+            self._last_seen = self._to_odometry(raw)
+
+        if status in (STATUS_OK, STATUS_REJECTED):
+            u = self._law(q)
+        elif status == STATUS_DEGENERATE:
+            u = np.array([self.params.v_pursuer, self.params.v_pursuer])  # Algorithm 1, step 7
+            q = np.full(2, np.nan)
+        elif status == STATUS_FEW_MARKERS:
+            t = float(np.mean(self._bearings(pixels[visible])))
+            pred = self._predicted_state()
+            r = math.hypot(*pred) if pred is not None else 2.0 * self.params.l
+            q = np.array([r * math.sin(t), r * math.cos(t)]) + mount
+            u = self._law(q)
+        elif status == STATUS_FAILED:
+            q = self._predicted_state()
+            u = self._law(q) if q is not None else np.array([self.params.v_pursuer, self.params.v_pursuer])
+            q = q if q is not None else np.full(2, np.nan)
+        else:  # out of view
+            q = self._predicted_state()
+            u = self._rotate_towards(q)
+            q = q if q is not None else np.full(2, np.nan)
+        u = np.clip(np.asarray(u, dtype=float), -self.params.v_pursuer, self.params.v_pursuer)
+
+        log = self._log
+        log["raw"].append(raw)
+        log["state"].append(np.asarray(q, dtype=float))
+        log["status"].append(status)
+        log["n_visible"].append(n_visible)
+        log["E"].append(E)
+        log["u"].append(u)
+        # odometry and the filter's prediction to the next frame, from the pursuer's own command
+        nu, omega = 0.5 * (u[0] + u[1]), (u[1] - u[0]) / (2.0 * self.params.b)
+        self.pose = ddr_pose_after(self.pose, nu, omega, self.dt)
+        if self.filter is not None:
+            self.filter.predict(self.dt)
+        return u
+
+    def _estimate(self, pixels: np.ndarray, w: np.ndarray, visible: np.ndarray, n_visible: int) -> Any:
+        pred = self._predicted_state()
+        hint = None if pred is None else math.hypot(pred[0], pred[1])
+        return self.estimate_frame(pixels, hint, w=w, n_visible=n_visible)
+
+    def estimate_frame(
+        self, pixels: np.ndarray, range_hint: float | None = None, *, w: np.ndarray | None = None, n_visible: int = -1
+    ) -> Any:
+        """One frame's trifocal ``EstimateResult`` (camera frame) from marker centroids (K, 2), without the
+        markers whose discs overlap if enough remain; the range of the overlap test is ``range_hint``,
+        else that of a first estimate with all markers."""
+        if w is None:
+            w = self.points_1d(pixels)
+        if n_visible < 0:
+            n_visible = int(np.count_nonzero(np.isfinite(w[:, 0])))
+        first = None
+        if range_hint is None:
+            first = self.estimator.estimate(w)
+            if not first.ok:
+                return first
+            range_hint = math.hypot(first.x, first.y)
+        keep = self.separated(pixels, range_hint)
+        n_keep = int(np.count_nonzero(keep))
+        if n_keep == n_visible:
+            return first if first is not None else self.estimator.estimate(w)
+        if n_keep >= self.estimator.min_points:
+            return self.estimator.estimate(np.where(keep[:, None], w, np.nan))
+        return first if first is not None else self.estimator.estimate(w)
+
+    def _bearings(self, pixels: np.ndarray) -> np.ndarray:
+        if self.conventional:
+            fx, u0 = self.intrinsics
+            return np.arctan((pixels[:, 0] - u0) / fx)
+        return self.camera.pixel_to_bearing(pixels)
+
+    def episode_record(self) -> dict[str, np.ndarray]:
+        """Per step (one row per act call): ``raw`` (the estimator's reduced state, NaN if none),
+        ``state`` (what the law used), ``status`` (STATUS_*), ``n_visible``, ``E`` (transfer error) and
+        ``u`` (wheel speeds). The true state is not here: the pursuer never sees it (see join_truth)."""
+        log = self._log
+        n = len(log["status"])
+        return {
+            "raw": np.array(log["raw"]).reshape(n, 2),
+            "state": np.array(log["state"]).reshape(n, 2),
+            "status": np.array(log["status"], dtype=np.int8),
+            "n_visible": np.array(log["n_visible"], dtype=np.int16),
+            "E": np.array(log["E"], dtype=float),
+            "u": np.array(log["u"]).reshape(n, 2),
+        }
+
+
+def join_truth(episode: Any) -> dict[str, np.ndarray]:
+    """The visual pursuer's record of ``episode`` joined with the simulator's true reduced state (evaluation
+    only): adds ``true`` (T, 2), ``error_raw``, ``error`` (m) and ``range`` (m) per step."""
+    rec = dict(episode.extras["pursuer"])
+    n = len(rec["status"])
+    true = np.asarray(episode.reduced_state[:n], dtype=float)
+    rec["true"] = true
+    rec["range"] = np.hypot(true[:, 0], true[:, 1])
+    rec["error_raw"] = np.hypot(*(rec["raw"] - true).T)
+    rec["error"] = np.hypot(*(rec["state"] - true).T)
+    return rec

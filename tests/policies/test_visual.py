@@ -1,0 +1,304 @@
+"""Tests of the visual pursuer (Sec. 4, Algorithm 1, Theorem 2): images in, Theorem 1 wheel speeds out."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from policies.evaders import BarrierHuggerEvader, OptimalEvader, StraightLineEvader, UnpredictableEvader
+from policies.pursuers import FeedbackPursuer
+from policies.registry import make_pursuer
+from policies.visual import (
+    STATUS_DEGENERATE,
+    STATUS_FEW_MARKERS,
+    STATUS_OK,
+    STATUS_OUT_OF_VIEW,
+    VisualPursuer,
+    aux_camera_pose,
+    join_truth,
+)
+from pursuit_env.cameras import ImageNoise, observe
+from pursuit_env.game.kinematics import world_to_reduced
+from pursuit_env.game.simulate import simulate
+from pursuit_env.params import GameParams
+from pursuit_env.vision.detection import detect_markers
+from pursuit_env.vision.trifocal import TrifocalEstimator
+
+PARAMS = GameParams()
+AUX = 40  # auxiliary frames where the test is not about accuracy (the default 400 costs ~0.4 s per reset)
+CAMERAS = ("conventional", "omnidirectional")
+
+
+def exact_pixels(vp: VisualPursuer, pose: np.ndarray, evader: np.ndarray, psi: float) -> np.ndarray:
+    """Marker pixels straight from the camera model (no rendering), NaN where not visible."""
+    ob = observe(vp.camera, vp.pattern.world_points(float(evader[0]), float(evader[1]), psi), pose)
+    return np.where(ob.visible[:, None], ob.pixels, np.nan)
+
+
+def random_scene(rng: np.random.Generator, camera: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """A pursuer anywhere; the evader 1-5 m away, inside +-50 deg for the pinhole, any body heading."""
+    pose = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)])
+    r = rng.uniform(1.0, 5.0)
+    a = rng.uniform(-0.9, 0.9) if camera == "conventional" else rng.uniform(-np.pi, np.pi)
+    heading = pose[2] - a  # bearing a, positive to the right of the heading
+    evader = pose[:2] + r * np.array([math.cos(heading), math.sin(heading)])
+    return pose, evader, rng.uniform(-np.pi, np.pi)
+
+
+def exact_pursuer(camera: str, estimator: str) -> VisualPursuer:
+    """A pursuer whose auxiliary views come straight from the camera model (Algorithm 1's geometry)."""
+    vp = VisualPursuer(camera, estimator, noise=None, filter=None)
+    u, v = (
+        vp.points_1d(exact_pixels(vp, aux_camera_pose(d, 0.0), np.zeros(2), math.pi / 2))
+        for d in (vp.d_e + vp.d_i, vp.d_e)
+    )
+    vp.estimator.initialize(u, v)
+    return vp
+
+
+def test_auxiliary_views_are_in_front_of_the_evader() -> None:
+    """C2 d_e and C1 d_e + d_i straight in front of the evader's body, looking at its centre."""
+    for d in (1.0, 2.0):
+        pose = aux_camera_pose(d, 0.0)
+        assert np.allclose(world_to_reduced(pose, np.zeros(2)), [0.0, d])  # evader dead ahead at d
+        assert np.allclose(pose[:2] - 0.0, [0.0, d])  # along the body's forward axis (psi_b = pi/2)
+
+
+@pytest.mark.parametrize("camera", CAMERAS)
+@pytest.mark.parametrize("estimator", ["constrained", "svd", "constrained-linear"])
+def test_noise_free_estimates_are_exact_through_the_pipeline(camera: str, estimator: str) -> None:
+    """Camera-model pixels -> 1D points (Eq. 23 / [sin t, cos t]) -> tensor -> Eq. 29 give the true reduced
+    state to 1e-9 relative over many random poses, so the twin (-x, -y) is never picked."""
+    rng = np.random.default_rng(1)
+    vp = exact_pursuer(camera, estimator)
+    worst = 0.0
+    for _ in range(60):
+        pose, evader, psi = random_scene(rng, camera)
+        res = vp.estimate_frame(exact_pixels(vp, pose, evader, psi))
+        truth = world_to_reduced(pose, evader)
+        assert res.ok, res.reason
+        worst = max(worst, float(np.hypot(*(res.position - truth)) / np.hypot(*truth)))
+    assert worst < 1e-9
+
+
+@pytest.mark.parametrize("camera", CAMERAS)
+def test_noise_free_images_are_limited_by_the_renderer_only(camera: str) -> None:
+    rng = np.random.default_rng(2)
+    vp = VisualPursuer(camera, noise=None, filter=None)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    rel = []
+    for _ in range(30):
+        pose, evader, psi = random_scene(rng, camera)
+        res = vp.estimate_frame(detect_markers(vp.sensor.render(pose, evader, psi, None), vp.detector))
+        truth = world_to_reduced(pose, evader)
+        assert res.ok
+        rel.append(np.hypot(*(res.position - truth)) / np.hypot(*truth))
+    assert np.median(rel) < 0.01  # sub-pixel rendering, not noise: ~0.1-0.5 % (docs/accuracy_visual.md)
+
+
+def test_degenerate_tensor_triggers_the_drive_straight_fallback() -> None:
+    """Algorithm 1: the current view equal to an auxiliary view (C3 = C2) makes the paper's SVD tensor
+    degenerate (E > threshold): drive straight at +Vp."""
+    vp = VisualPursuer("conventional", "svd", noise=None, filter=None)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    img = vp.sensor.render(aux_camera_pose(vp.d_e, 0.0), np.zeros(2), math.pi / 2, None)
+    res = vp.estimator.estimate(vp.points_1d(detect_markers(img, vp.detector)))
+    assert not res.ok and res.degenerate and res.transfer_error > vp.estimator.e_threshold
+    u = vp.act(img)
+    assert vp.episode_record()["status"][0] == STATUS_DEGENERATE
+    assert np.array_equal(u, [PARAMS.v_pursuer, PARAMS.v_pursuer])
+
+
+@pytest.mark.parametrize("d", [1.0, 2.0])
+def test_current_view_equal_to_an_auxiliary_view_drives_straight_with_either_estimator(d: float) -> None:
+    """With w = v (C3 = C2) the constrained linear system loses its cos(phi3) column too (its estimate is
+    ~9 % off and E stays small), so the pursuer tests the coincidence with I1/I2 directly."""
+    for estimator in ("constrained", "svd"):
+        vp = VisualPursuer("conventional", estimator, noise=ImageNoise(0.5), aux_frames=AUX)
+        vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+        img = vp.sensor.render(aux_camera_pose(d, 0.0), np.zeros(2), math.pi / 2, np.random.default_rng(1))
+        assert np.array_equal(vp.act(img), [PARAMS.v_pursuer, PARAMS.v_pursuer])
+        assert vp.episode_record()["status"][0] == STATUS_DEGENERATE
+
+
+def test_estimator_rejects_too_few_points() -> None:
+    est = TrifocalEstimator(1.0, 1.0, method="svd")
+    pts = np.column_stack([np.linspace(-0.2, 0.2, 6), np.ones(6)])
+    with pytest.raises(ValueError, match="at least 7"):
+        est.initialize(pts, pts * [1.1, 1.0])
+    with pytest.raises(ValueError, match="estimator must be one of"):
+        VisualPursuer(estimator="ransac")
+    with pytest.raises(ValueError, match="intrinsics"):
+        VisualPursuer("omnidirectional", intrinsics=(150.0, 320.0))
+
+
+def _pursuer_after_one_frame(start: tuple[float, float]) -> tuple[VisualPursuer, np.ndarray]:
+    vp = VisualPursuer("conventional", noise=None)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    pose = np.array([0.0, 0.0, math.pi / 2])
+    img = vp.sensor.render(pose, np.array(start), math.atan2(-start[1], -start[0]), None)
+    vp.act(img)
+    return vp, img
+
+
+def test_out_of_view_rotates_towards_the_last_sighting() -> None:
+    vp, img = _pursuer_after_one_frame((1.5, 2.0))  # evader on the right
+    u = vp.act(np.zeros_like(img))
+    assert vp.episode_record()["status"][-1] == STATUS_OUT_OF_VIEW
+    assert np.allclose(u, [PARAMS.v_pursuer, -PARAMS.v_pursuer])  # clockwise, in place
+    vp, img = _pursuer_after_one_frame((-1.5, 2.0))
+    assert np.allclose(vp.act(np.zeros_like(img)), [-PARAMS.v_pursuer, PARAMS.v_pursuer])
+
+
+def test_too_few_markers_uses_the_measured_bearing() -> None:
+    vp, img = _pursuer_after_one_frame((1.5, 2.0))
+    px = detect_markers(img, vp.detector)
+    keep = np.zeros_like(img)
+    for cu, cv in px[:2]:  # leave 2 markers (the estimator needs 4)
+        y0, x0 = int(cv) - 6, int(cu) - 6
+        keep[y0 : y0 + 13, x0 : x0 + 13] = img[y0 : y0 + 13, x0 : x0 + 13]
+    u = vp.act(keep)
+    rec = vp.episode_record()
+    assert rec["status"][-1] == STATUS_FEW_MARKERS and rec["n_visible"][-1] == 2
+    assert rec["state"][-1][0] > 0.5  # still to the right, at the predicted range
+    assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= PARAMS.v_pursuer)
+
+
+def test_act_rejects_what_is_not_a_camera_image() -> None:
+    vp = VisualPursuer("conventional", noise=None)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    with pytest.raises(ValueError, match="uint8"):
+        vp.act(np.array([1.07, 1.97]))
+    with pytest.raises(ValueError, match="camera is 640x480"):
+        vp.act(np.zeros((10, 10, 3), np.uint8))
+
+
+class RecordingSensor:
+    """Wraps the pursuer's sensor and keeps every image it rendered."""
+
+    def __init__(self, sensor: object) -> None:
+        self.sensor = sensor
+        self.images: list[np.ndarray] = []
+
+    def render(self, *args: object) -> np.ndarray:
+        img = self.sensor.render(*args)
+        self.images.append(img.copy())
+        return img
+
+
+def test_pursuer_sees_only_images_and_its_actions_are_a_function_of_them() -> None:
+    """No ground truth: act() only ever receives uint8 camera images, and replaying the recorded images to a
+    fresh pursuer with no simulator at all reproduces every wheel speed bit for bit."""
+    vp = VisualPursuer("conventional", aux_frames=AUX)
+    seen: list[object] = []
+    act = vp.act
+
+    def spy(obs: object) -> np.ndarray:
+        seen.append(obs)
+        return act(obs)
+
+    vp.act = spy  # type: ignore[method-assign]
+    sensor = RecordingSensor(vp.sensor)
+    ep = simulate(vp, OptimalEvader(), (1.07, 1.97), seed=3, sensor=sensor, max_time=1.0)
+    assert all(isinstance(o, np.ndarray) and o.dtype == np.uint8 and o.shape == (480, 640, 3) for o in seen)
+    assert len(seen) == len(ep.wheel_speeds) == len(sensor.images)
+    replay = VisualPursuer("conventional", aux_frames=AUX)
+    replay.reset(ep.params, np.random.default_rng(3).spawn(3)[0], ep.dt)
+    u = np.array([replay.act(img) for img in sensor.images])
+    assert np.array_equal(u, ep.wheel_speeds)
+    assert "true" not in ep.extras["pursuer"]  # the record holds estimates only; join_truth adds truth
+    rec = join_truth(ep)
+    assert rec["true"].shape == rec["state"].shape and np.all(rec["error"] < 0.1)
+
+
+def test_same_seed_same_game_bit_for_bit() -> None:
+    a = simulate(VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5)
+    b = simulate(VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5)
+    assert np.array_equal(a.wheel_speeds, b.wheel_speeds)
+    assert np.array_equal(a.extras["pursuer"]["raw"], b.extras["pursuer"]["raw"], equal_nan=True)
+
+
+def test_cli_plays_the_visual_pursuer(capsys: pytest.CaptureFixture[str]) -> None:
+    from pursuit_env.cli import main
+
+    argv = ["play", "--pursuer", "visual-conventional", "--evader", "optimal", "--start", "1.07,1.97", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["captured"] and abs(out["capture_time"] - out["game_value"]) < 0.1
+    assert repr(make_pursuer("visual-omni:svd")) == "VisualPursuer(camera='omnidirectional', estimator='svd')"
+
+
+def test_fixed_pursuer_of_the_evader_env_and_the_parallel_env() -> None:
+    from pursuit_env.envs import parallel_env
+    from pursuit_env.envs.single_agent import EvaderEnv
+
+    env = EvaderEnv(pursuer=VisualPursuer("conventional", aux_frames=AUX), start=(1.07, 1.97))
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, term, trunc, _ = env.step(np.array([0.0, 1.0], np.float32))
+    assert env.pursuer.episode_record()["status"].tolist() == [STATUS_OK] * 20
+    penv = parallel_env(pursuer_obs="image", camera="omnidirectional", start=(1.5, 0.75), noise=ImageNoise(0.5))
+    penv.reset(seed=0)
+    vp = VisualPursuer("omnidirectional", aux_frames=AUX)
+    vp.reset(penv.game.params, penv.game.p_rng, penv.game.dt)
+    for _ in range(20):
+        obs = penv.policy_observation("pursuer_0")
+        u = vp.act(obs).astype(np.float32)
+        penv.step({"pursuer_0": u, "evader_0": np.array([1.0, 0.0], np.float32)})
+    assert vp.episode_record()["status"].tolist() == [STATUS_OK] * 20
+
+
+# --- Theorem 2 (Sec. 5) -------------------------------------------------------------------------------
+
+
+def max_bearing_until_capture(camera: str, evader: object, start: tuple[float, float], seed: int) -> float:
+    ep = simulate(VisualPursuer(camera, aux_frames=AUX), evader, start, seed=seed, max_time=10.0)
+    assert ep.captured
+    q = ep.reduced_state[:-1]
+    return float(np.max(np.abs(np.arctan2(q[:, 0], q[:, 1]))))
+
+
+def test_theorem2_default_fov_keeps_the_evader_in_view() -> None:
+    """Half-FOV 65 deg > S = 60 deg: from a start in view the evader stays in view until capture."""
+    half = VisualPursuer("conventional").camera.half_fov
+    assert half > PARAMS.S
+    for evader, start in ((BarrierHuggerEvader(), (1.1, 0.9)), (StraightLineEvader(0.0), (1.8, 1.0))):
+        assert max_bearing_until_capture("conventional", evader, start, 0) < half
+
+
+def test_theorem2_narrow_fov_loses_the_evader() -> None:
+    """Half-FOV 40 deg < S: in Region I the pursuer drives straight while the evader's bearing grows past 40."""
+    half = VisualPursuer("conventional-narrow").camera.half_fov
+    assert half < PARAMS.S
+    start = (1.3 * math.sin(math.radians(20)), 1.3 * math.cos(math.radians(20)))  # 20 deg: in view
+    assert max_bearing_until_capture("conventional-narrow", OptimalEvader(), start, 0) > half
+
+
+# --- the paper's Sec. 6.2 / 6.3 games -----------------------------------------------------------------
+
+SEC6 = [
+    ("conventional", (1.07, 1.97), OptimalEvader),
+    ("conventional", (1.07, 1.97), UnpredictableEvader),
+    ("omnidirectional", (1.5, 0.75), UnpredictableEvader),
+]
+
+
+@pytest.mark.slow
+def test_sec62_conventional_vs_optimal_matches_the_feedback_pursuer() -> None:
+    ref = simulate(FeedbackPursuer(), OptimalEvader(), (1.07, 1.97), seed=0)
+    ep = simulate(VisualPursuer("conventional"), OptimalEvader(), (1.07, 1.97), seed=0)
+    assert ep.captured and abs(ep.capture_time / ref.capture_time - 1) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("noise", [0.0, 0.5])
+@pytest.mark.parametrize(("camera", "start", "evader"), SEC6)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sec6_games_from_images(camera: str, start: tuple, evader: type, noise: float, seed: int) -> None:
+    ref = simulate(FeedbackPursuer(), evader(), start, seed=seed)
+    vp = VisualPursuer(camera, noise=ImageNoise(noise) if noise else None)
+    ep = simulate(vp, evader(), start, seed=seed)
+    assert ep.captured and abs(ep.capture_time / ref.capture_time - 1) < 0.02
