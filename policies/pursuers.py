@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from policies.base import PolicyBase
@@ -36,6 +38,22 @@ def feedback_wheel_speeds(
     return twist_to_wheel_speeds(nu, omega, params.b)
 
 
+def feedback_control(
+    x: float, y: float, params: GameParams, dt: float, dispersal_sign: float = 1.0
+) -> tuple[float, float]:
+    """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers)."""
+    sx = -1.0 if x < 0 else 1.0
+    sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
+    vp, b = params.v_pursuer, params.b
+    if partition.classify_state(x, y, params) != partition.REGION_ROTATE:
+        return sy * vp, sy * vp
+    needed = math.atan2(abs(x), abs(y))
+    turn = needed / dt if needed < params.omega_max * dt else params.omega_max
+    nu = sy * (vp - b * turn)
+    omega = -sx * sy * turn
+    return nu - b * omega, nu + b * omega
+
+
 class FeedbackPursuer(PolicyBase):
     """Theorem 1 applied to the true reduced state (the paper's optimal feedback law, Table 1).
 
@@ -50,7 +68,7 @@ class FeedbackPursuer(PolicyBase):
         sign = 1.0
         if q[1] == 0.0:
             sign = 1.0 if self.rng.random() < 0.5 else -1.0
-        return feedback_wheel_speeds(q, self.params, self.dt, sign)
+        return np.array(feedback_control(float(q[0]), float(q[1]), self.params, self.dt, sign))
 
 
 class OpenLoopPursuer(PolicyBase):

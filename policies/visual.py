@@ -4,7 +4,7 @@ Pipeline per frame (docs/visual.md): detect and identify the coloured markers (`
 their centroids into 1D projective points (``[u_n, 1]``, Eq. 23, or ``[sin t, cos t]``), estimate the pose
 of the current view C3 with the 1D trifocal tensor against the two auxiliary views of the initialization
 (Eqs. 24-29), smooth the estimated evader position with a Kalman filter in the pursuer's odometry frame
-(its own commanded wheel speeds, Eq. 3: no ground truth), and apply ``feedback_wheel_speeds`` (Theorem 1).
+(its own commanded wheel speeds, Eq. 3: no ground truth), and apply ``feedback_control`` (Theorem 1).
 
 The pursuer sees only the uint8 image it is given; its episode record holds its estimates, and
 ``join_truth`` adds the true reduced state from the simulator's ``Episode`` for evaluation.
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from policies.base import PolicyBase
-from policies.pursuers import feedback_wheel_speeds
+from policies.pursuers import feedback_control
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, OmnidirectionalCamera, PinholeCamera
 from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, render_markers
 from pursuit_env.game.kinematics import ddr_pose_after, twist_to_wheel_speeds
@@ -422,7 +422,7 @@ class VisualPursuer(PolicyBase):
         sign = 1.0
         if q[1] == 0.0:
             sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
-        return feedback_wheel_speeds(q, self.params, self.dt, sign)
+        return np.array(feedback_control(float(q[0]), float(q[1]), self.params, self.dt, sign))
 
     def _rotate_towards(self, q: np.ndarray | None) -> np.ndarray:
         """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""

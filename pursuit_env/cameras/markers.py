@@ -66,12 +66,14 @@ class MarkerPattern:
     """Visual target on the evader (body frame: x right, y forward along psi_b, z up).
 
     Attributes:
-        scale: side of the top-view triangle (m), i.e. the pattern's width across.
+        scale: side of the top-view triangle (m), i.e. the pattern's width across. The default 0.9 m (a
+            robot-sized evader; the DDR itself is 2 m across) is what the visual pursuer's 1 % median range
+            error at 0.5 px takes (docs/visual.md); 0.6 m gives about 1.1 %.
         center_height: height of the pattern's mid-level above the ground (m).
         marker_radius: physical radius of each disc marker (m); sets its image size.
     """
 
-    scale: float = 0.6
+    scale: float = 0.9
     center_height: float = 0.5
     marker_radius: float = 0.02
 
@@ -90,8 +92,13 @@ class MarkerPattern:
 
     @classmethod
     def large(cls) -> MarkerPattern:
-        """0.6 m across (the default)."""
+        """0.6 m across."""
         return cls(scale=0.6, marker_radius=0.02)
+
+    @classmethod
+    def robot(cls) -> MarkerPattern:
+        """0.9 m across (the default)."""
+        return cls(scale=0.9, marker_radius=0.02)
 
     @property
     def n_markers(self) -> int:

@@ -19,6 +19,7 @@ DEFAULT_HALF_FOV = math.radians(65.0)
 NARROW_HALF_FOV = math.radians(40.0)
 """Half field of view of the `narrow` preset (below S: Theorem 2 does not apply)."""
 DEFAULT_CAMERA_HEIGHT = 0.5
+OMNI_CAMERA_HEIGHT = 0.42
 """Camera height above the ground (m); the default marker pattern is centred at the same height."""
 
 
@@ -243,7 +244,9 @@ class OmnidirectionalCamera:
     gamma: float | None = None
     u0: float | None = None
     v0: float | None = None
-    height_above_ground: float = DEFAULT_CAMERA_HEIGHT
+    # A little below the pattern's centre, so that the 0.9 m pattern's lowest markers stay above the
+    # mirror's -30 deg rim in the auxiliary view C2, 1 m from the evader.
+    height_above_ground: float = OMNI_CAMERA_HEIGHT
     mount_offset: float = 0.0
     min_elevation: float = math.radians(-30.0)
     max_elevation: float = math.radians(45.0)

@@ -58,59 +58,18 @@ DEFAULT_START_RADIUS_MAX = 5.0
 
 @dataclass(frozen=True)
 class RegionConstants:
-    """Constants of `partition.classify` for one GameParams, precomputed for the scalar fast path."""
+    """The parameters `region_code` classifies with (kept for callers that precompute them)."""
 
-    l: float
-    y_c: float
-    S: float
-    tau_focus: float
-    b_over_vp: float
-    l_sq: float
+    params: GameParams
 
     @classmethod
     def of(cls, params: GameParams) -> RegionConstants:
-        return cls(
-            l=params.l,
-            y_c=params.y_c,
-            S=params.S,
-            tau_focus=params.l / params.v_evader,
-            b_over_vp=params.b / params.v_pursuer,
-            l_sq=params.l * params.l,
-        )
+        return cls(params)
 
 
 def region_code(x: float, y: float, k: RegionConstants) -> int:
-    """`partition.classify` (Theorem 1) for one state with math-module floats: ~30x faster per call.
-
-    The same arithmetic, tolerances included, as `partition.straight_characteristic` and
-    `partition.in_region_one` on the state folded into quadrant 1; tests/envs/test_parallel_env.py checks
-    it against `classify` on random states and on the singular surfaces, so that a change there shows.
-    """
-    ax, ay = abs(x), abs(y)
-    if math.hypot(ax, ay) < k.l:
-        return partition.REGION_CAPTURED
-    if ax == 0.0:
-        return partition.REGION_STRAIGHT
-    yc = k.y_c
-    dy = ay - yc
-    dd = ax * ax + dy * dy
-    if dd == 0.0:  # on the focal point (0, y_c): s = 0, tau = l/Ve, always straight
-        return partition.REGION_STRAIGHT
-    fd = yc * dy
-    disc = fd * fd - dd * (yc * yc - k.l_sq)
-    # partition's tolerance: the barrier path (s = S) is tangent to the circle at the BUP.
-    if disc < -1e-12 * (fd * fd + 1.0):
-        return partition.REGION_ROTATE
-    t = (-fd - math.sqrt(max(disc, 0.0))) / dd
-    if not t >= 1.0 - 1e-12:
-        return partition.REGION_ROTATE
-    s = math.atan2(t * ax, yc + t * dy)
-    tau = k.tau_focus * (1.0 - 1.0 / t)
-    if abs(s) > k.S + 1e-12:
-        return partition.REGION_ROTATE
-    sin_s = abs(math.sin(s))
-    tau_s = math.inf if sin_s == 0.0 else k.b_over_vp * math.cos(s) / sin_s
-    return partition.REGION_STRAIGHT if tau <= tau_s + 1e-12 else partition.REGION_ROTATE
+    """`partition.classify` (Theorem 1) for one state on plain floats: `partition.classify_state`."""
+    return partition.classify_state(x, y, k.params)
 
 
 # --- evader observation ----------------------------------------------------------------------------------

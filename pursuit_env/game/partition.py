@@ -13,6 +13,9 @@ Inverting that family in closed form gives the transition surface without Eq. 7'
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
 from pursuit_env.params import GameParams
@@ -95,6 +98,43 @@ def classify(reduced_state: np.ndarray, params: GameParams) -> np.ndarray:
     straight = (folded[..., 0] == 0) | in_region_one(folded, params)
     region = np.where(straight, REGION_STRAIGHT, REGION_ROTATE)
     return np.where(r < params.l, REGION_CAPTURED, region).astype(np.int8)
+
+
+@functools.lru_cache(maxsize=64)
+def _scalar_constants(params: GameParams) -> tuple[float, float, float, float, float, float]:
+    return (params.l, params.y_c, params.S, params.l / params.v_evader, params.b / params.v_pursuer,
+            params.l * params.l)
+
+
+def classify_state(x: float, y: float, params: GameParams) -> int:
+    """``classify`` for one state on plain floats (the same arithmetic and tolerances), ~30x faster per call.
+
+    For the per-step paths (env step, feedback law); tests check it against ``classify``.
+    """
+    l, yc, S, tau_focus, b_over_vp, l_sq = _scalar_constants(params)
+    ax, ay = abs(x), abs(y)
+    if math.hypot(ax, ay) < l:
+        return REGION_CAPTURED
+    if ax == 0.0:
+        return REGION_STRAIGHT
+    dy = ay - yc
+    dd = ax * ax + dy * dy
+    if dd == 0.0:  # the focal point (0, y_c): s = 0
+        return REGION_STRAIGHT
+    fd = yc * dy
+    disc = fd * fd - dd * (yc * yc - l_sq)
+    if disc < -1e-12 * (fd * fd + 1.0):
+        return REGION_ROTATE
+    t = (-fd - math.sqrt(max(disc, 0.0))) / dd
+    if not t >= 1.0 - 1e-12:
+        return REGION_ROTATE
+    s = math.atan2(t * ax, yc + t * dy)
+    if abs(s) > S + 1e-12:
+        return REGION_ROTATE
+    tau = tau_focus * (1.0 - 1.0 / t)
+    sin_s = abs(math.sin(s))
+    tau_s = math.inf if sin_s == 0.0 else b_over_vp * math.cos(s) / sin_s
+    return REGION_STRAIGHT if tau <= tau_s + 1e-12 else REGION_ROTATE
 
 
 # --- the paper's own radial form of Theorem 1 (Lemmas 1-3), kept to cross-check and to show Eq. 7's roots ---

@@ -173,7 +173,7 @@ def test_omni_elevation_range_and_rim_fits_image():
         ]
     )
     az = np.array([np.pi / 2, 0.0, 1.0, 2.0])  # pursuer faces +x: az = 0 is straight ahead
-    P = np.column_stack((np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), 0.5 + np.sin(e)))
+    P = np.column_stack((np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), cam.height_above_ground + np.sin(e)))
     obs = observe(cam, P, pose)
     assert obs.visible.tolist() == [False, True, True, False]
     assert obs.pixels[1, 0] == pytest.approx(cam.u0)

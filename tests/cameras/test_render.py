@@ -43,7 +43,7 @@ def _isolated(cam, pattern, pose, evader, psi, obs) -> np.ndarray:
 def test_detected_centroid_is_the_projection(cam, pattern):
     rng = np.random.default_rng(10)
     errs = []
-    for _ in range(80):
+    for _ in range(120):
         pose, evader, psi = _scene(cam, rng, r_max=4.0)
         img = render_markers(cam, pattern, pose, evader, psi)
         obs = observe(cam, pattern.world_points(*evader, psi), pose)

@@ -147,3 +147,33 @@ def test_other_parameters_feedback_vs_optimal():
     value = game_value(starts[:, 0], starts[:, 1], params)
     t = run_grid(FeedbackPursuer, OptimalEvader, starts, params=params)
     assert np.all(np.abs(t - value) <= 0.01 * value + 0.02)
+
+
+class _TwoSegmentEvader(StraightLineEvader):
+    """Heading h1 (world) until t1, then h2: a family richer than the straight lines."""
+
+    def __init__(self, h1, t1, h2):
+        super().__init__(h1)
+        self.t1, self.h2 = t1, h2
+
+    def act(self, observation):
+        if observation["time"] >= self.t1:
+            self.heading = self.h2
+        return super().act(observation)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start", [(1.08, 0.0), (-0.89, 0.856), (2.5, 1.0), (0.3, 3.5)])
+def test_no_scripted_deviation_beats_the_value_against_the_feedback_law(start):
+    # The value is an upper bound on what any evader gets against Theorem 1's law (up to 2 dt): try the
+    # straight lines and random two-segment paths around the optimal heading.
+    value = float(game_value(*start))
+    rng = np.random.default_rng(0)
+    best = 0.0
+    for h in np.linspace(-np.pi, np.pi, 72, endpoint=False):
+        best = max(best, simulate(FeedbackPursuer(), StraightLineEvader(h), start, seed=0).capture_time)
+    for _ in range(150):
+        ev = _TwoSegmentEvader(rng.uniform(-np.pi, np.pi), rng.uniform(0, 2.0), rng.uniform(-np.pi, np.pi))
+        best = max(best, simulate(FeedbackPursuer(), ev, start, seed=0).capture_time)
+    assert best <= value + 0.02
+    assert best >= value - 0.1  # and the straight lines come close to it (the optimal paths are straight)

@@ -75,13 +75,18 @@ def test_noise_free_estimates_are_exact_through_the_pipeline(camera: str, estima
     rng = np.random.default_rng(1)
     vp = exact_pursuer(camera, estimator)
     worst = 0.0
-    for _ in range(60):
+    checked = 0
+    for _ in range(80):
         pose, evader, psi = random_scene(rng, camera)
-        res = vp.estimate_frame(exact_pixels(vp, pose, evader, psi))
+        pixels = exact_pixels(vp, pose, evader, psi)
+        if estimator == "svd" and np.isfinite(pixels[:, 0]).sum() < 7:
+            continue  # close by, the 0.9 m pattern's low markers leave the mirror's elevation band
+        res = vp.estimate_frame(pixels)
         truth = world_to_reduced(pose, evader)
         assert res.ok, res.reason
+        checked += 1
         worst = max(worst, float(np.hypot(*(res.position - truth)) / np.hypot(*truth)))
-    assert worst < 1e-9
+    assert checked >= 60 and worst < 1e-9
 
 
 @pytest.mark.parametrize("camera", CAMERAS)
