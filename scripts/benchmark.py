@@ -37,8 +37,9 @@ def league_main(argv: Sequence[str] | None) -> int:
     pursuers = list(args.pursuers) + [f"model:{p}" for p in args.pursuer_model]
     evaders = list(args.evaders) + [f"model:{p}" for p in args.evader_model]
     starts = league.league_starts(args.starts, args.seed)
-    tasks = league.league_tasks(pursuers, evaders, starts, seed=args.seed, dt=args.dt, max_time=args.max_time,
-                                params=params)
+    tasks = league.league_tasks(
+        pursuers, evaders, starts, seed=args.seed, dt=args.dt, max_time=args.max_time, params=params
+    )
     t0 = time.perf_counter()
     if args.backend == "ray":
         from scripts import league_ray
@@ -49,8 +50,15 @@ def league_main(argv: Sequence[str] | None) -> int:
     elapsed = time.perf_counter() - t0
     summary = league.summarize(rows, pursuers, evaders)
     meta = {
-        "starts": args.starts, "seed": args.seed, "r_min": 1.05, "r_max": 5.0, "dt": args.dt,
-        "max_time": args.max_time, "params": asdict(params), "backend": args.backend, "wall_s": elapsed,
+        "starts": args.starts,
+        "seed": args.seed,
+        "r_min": 1.05,
+        "r_max": 5.0,
+        "dt": args.dt,
+        "max_time": args.max_time,
+        "params": asdict(params),
+        "backend": args.backend,
+        "wall_s": elapsed,
         "games": len(tasks),
     }
     paths = league.write_outputs(args.out, rows, summary, meta)

@@ -20,7 +20,13 @@ from pursuit_env.params import GameParams
 
 DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
 DEFAULT_EVADERS = (
-    "optimal", "unpredictable", "random", "straight", "dispersal-juke", "universal-juke", "barrier-hugger",
+    "optimal",
+    "unpredictable",
+    "random",
+    "straight",
+    "dispersal-juke",
+    "universal-juke",
+    "barrier-hugger",
 )
 
 
@@ -57,8 +63,14 @@ def resolve_evader_spec(spec: str, start_index: int, seed: int) -> str:
 
 
 def league_tasks(
-    pursuers: Sequence[str], evaders: Sequence[str], starts: np.ndarray, *, seed: int, dt: float,
-    max_time: float, params: GameParams,
+    pursuers: Sequence[str],
+    evaders: Sequence[str],
+    starts: np.ndarray,
+    *,
+    seed: int,
+    dt: float,
+    max_time: float,
+    params: GameParams,
 ) -> list[GameTask]:
     """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
     randomness from the same start."""
@@ -78,8 +90,7 @@ def play_task(task: GameTask) -> dict:
 
     pursuer = make_pursuer(task.pursuer)
     evader = make_evader(resolve_evader_spec(task.evader, task.start_index, task.seed))
-    ep = simulate(pursuer, evader, task.start, params=task.params, dt=task.dt, max_time=task.max_time,
-                  seed=task.seed)
+    ep = simulate(pursuer, evader, task.start, params=task.params, dt=task.dt, max_time=task.max_time, seed=task.seed)
     value = float(game_value(*task.start, task.params))
     return {
         "pursuer": task.pursuer,
@@ -159,12 +170,19 @@ def summarize(rows: Iterable[dict], pursuers: Sequence[str], evaders: Sequence[s
             t = np.array([r["capture_time"] for r in sel if r["captured"]])
             reg = np.array([r["regret"] for r in sel if r["captured"]])
             nan = math.nan
-            out.append(PairSummary(
-                p, e, len(sel), len(t) / len(sel),
-                float(t.mean()) if len(t) else nan, float(np.percentile(t, 95)) if len(t) else nan,
-                float(t.max()) if len(t) else nan, float(reg.mean()) if len(reg) else nan,
-                float(reg.max()) if len(reg) else nan,
-            ))
+            out.append(
+                PairSummary(
+                    p,
+                    e,
+                    len(sel),
+                    len(t) / len(sel),
+                    float(t.mean()) if len(t) else nan,
+                    float(np.percentile(t, 95)) if len(t) else nan,
+                    float(t.max()) if len(t) else nan,
+                    float(reg.mean()) if len(reg) else nan,
+                    float(reg.max()) if len(reg) else nan,
+                )
+            )
     return out
 
 
@@ -200,13 +218,15 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    paths["json"].write_text(json.dumps(
-        {"meta": meta, "summary": [asdict(s) for s in summary], "games": rows}, indent=1, allow_nan=True
-    ))
+    paths["json"].write_text(
+        json.dumps({"meta": meta, "summary": [asdict(s) for s in summary], "games": rows}, indent=1, allow_nan=True)
+    )
     return paths
 
 
 def meta_line(meta: dict) -> str:
-    return (f"{meta['starts']} starts (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, all angles), "
-            f"dt = {meta['dt']} s, max_time = {meta['max_time']} s, params {meta['params']}; regret = capture time "
-            f"- game value, over captured games.")
+    return (
+        f"{meta['starts']} starts (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, all angles), "
+        f"dt = {meta['dt']} s, max_time = {meta['max_time']} s, params {meta['params']}; regret = capture time "
+        f"- game value, over captured games."
+    )

@@ -262,31 +262,73 @@ def run(quick: bool) -> dict:
     b = 1.0 if quick else 3.0
     out: dict = {"machine": machine(), "budget_s": b, "rows": []}
 
-    def row(name: str, ours: float | None, unit: str, peer_name: str, peer: float | None, goal: str, met: bool | None,
-            note: str = "") -> None:
+    def row(
+        name: str,
+        ours: float | None,
+        unit: str,
+        peer_name: str,
+        peer: float | None,
+        goal: str,
+        met: bool | None,
+        note: str = "",
+    ) -> None:
         ratio = (ours / peer) if (ours and peer) else None
-        out["rows"].append({"figure": name, "ours": ours, "unit": unit, "peer": peer_name, "peer_value": peer,
-                            "ratio": ratio, "goal": goal, "met": met, "note": note})
+        out["rows"].append(
+            {
+                "figure": name,
+                "ours": ours,
+                "unit": unit,
+                "peer": peer_name,
+                "peer_value": peer,
+                "ratio": ratio,
+                "goal": goal,
+                "met": met,
+                "note": note,
+            }
+        )
         r = f"{ratio:.2f}x" if ratio else "n/a"
-        print(f"  {name}: {ours:,.0f} {unit} vs {peer_name} {peer if peer is None else f'{peer:,.0f}'} -> {r}",
-              flush=True)
+        print(
+            f"  {name}: {ours:,.0f} {unit} vs {peer_name} {peer if peer is None else f'{peer:,.0f}'} -> {r}", flush=True
+        )
 
     print("PettingZoo parallel env (one core, random actions)", flush=True)
     mpe_plain, mpe_rgb = mpe2_env(False), mpe2_env(True)
     mpe = parallel_rate(mpe_plain, b) if mpe_plain else None
     mpe_r = parallel_rate(mpe_rgb, b, render=True, chunk=50) if mpe_rgb else None
     state = parallel_rate(ours_env("state"), b)
-    row("parallel env, state obs", state, "steps/s", "mpe2 simple_tag_v3", mpe, ">= 10x",
-        (state / mpe >= GOALS["parallel_state_vs_mpe2"]) if mpe else None)
+    row(
+        "parallel env, state obs",
+        state,
+        "steps/s",
+        "mpe2 simple_tag_v3",
+        mpe,
+        ">= 10x",
+        (state / mpe >= GOALS["parallel_state_vs_mpe2"]) if mpe else None,
+    )
     for cam in ("conventional", "omnidirectional"):
         img = parallel_rate(ours_env("image", cam), b)
         met = img >= GOALS["parallel_image_steps_per_s"] and (
-            mpe_r is None or img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"])
-        row(f"parallel env, image obs 640x480 ({cam})", img, "steps/s", "mpe2 simple_tag_v3 rgb_array", mpe_r,
-            ">= 3,000 steps/s and >= 5x", met)
+            mpe_r is None or img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"]
+        )
+        row(
+            f"parallel env, image obs 640x480 ({cam})",
+            img,
+            "steps/s",
+            "mpe2 simple_tag_v3 rgb_array",
+            mpe_r,
+            ">= 3,000 steps/s and >= 5x",
+            met,
+        )
     rgb = parallel_rate(ours_env("image", "conventional", render=True), b, render=True, chunk=50)
-    row("parallel env, image obs + rgb_array render", rgb, "steps/s", "mpe2 simple_tag_v3 rgb_array", mpe_r,
-        "(information)", None)
+    row(
+        "parallel env, image obs + rgb_array render",
+        rgb,
+        "steps/s",
+        "mpe2 simple_tag_v3 rgb_array",
+        mpe_r,
+        "(information)",
+        None,
+    )
 
     print("Native vector env (game-steps/s)", flush=True)
     sizes = (1, 1000, 10_000) if quick else (1, 1000, 100_000)
@@ -301,8 +343,15 @@ def run(quick: bool) -> dict:
         vm = vmas_rate(n, b) if n <= 100_000 else None
         if vm is not None:
             ours = vector_rate(n, "pursuer", b)
-            row(f"vector env N={n:,}, random actions", ours, "game-steps/s", "VMAS simple_tag", vm, "(information)",
-                None)
+            row(
+                f"vector env N={n:,}, random actions",
+                ours,
+                "game-steps/s",
+                "VMAS simple_tag",
+                vm,
+                "(information)",
+                None,
+            )
 
     print("Visual pipeline (frames/s, 640x480)", flush=True)
     for cam in ("conventional", "omnidirectional"):
@@ -311,29 +360,61 @@ def run(quick: bool) -> dict:
             if fps is None:
                 print("  policies.visual not importable: skipped", flush=True)
                 break
-            what = "render + detect + identify + estimate + law" if with_render else "detect + identify + estimate + law"
-            row(f"visual pipeline ({cam}): {what}", fps, "frames/s", "a real camera", 30.0, ">= 2,000 frames/s",
-                fps >= GOALS["visual_fps"])
+            what = ("render + " if with_render else "") + "detect + identify + estimate + law"
+            row(
+                f"visual pipeline ({cam}): {what}",
+                fps,
+                "frames/s",
+                "a real camera",
+                30.0,
+                ">= 2,000 frames/s",
+                fps >= GOALS["visual_fps"],
+            )
 
     print("Memory", flush=True)
     mem_state = memory_per_env(ours_env("state"))
     mem_image = memory_per_env(ours_env("image"))
     mem_mpe = memory_per_env(mpe_plain) if mpe_plain else None
-    row("memory per env, state obs", mem_state / 1e3, "kB", "mpe2 simple_tag_v3", (mem_mpe or 0) / 1e3 or None,
-        "(information)", None)
-    row("memory per env, image obs", mem_image / 1e3, "kB", "mpe2 simple_tag_v3", (mem_mpe or 0) / 1e3 or None,
-        "(information)", None)
+    row(
+        "memory per env, state obs",
+        mem_state / 1e3,
+        "kB",
+        "mpe2 simple_tag_v3",
+        (mem_mpe or 0) / 1e3 or None,
+        "(information)",
+        None,
+    )
+    row(
+        "memory per env, image obs",
+        mem_image / 1e3,
+        "kB",
+        "mpe2 simple_tag_v3",
+        (mem_mpe or 0) / 1e3 or None,
+        "(information)",
+        None,
+    )
     n = sizes[-1]
     mem_vec = memory_vector(n)
-    row(f"memory per {n:,} vectorized games", mem_vec / 1e6, "MB", "-", None, "(information)", None,
-        note=f"{mem_vec / n:.0f} bytes per game")
+    row(
+        f"memory per {n:,} vectorized games",
+        mem_vec / 1e6,
+        "MB",
+        "-",
+        None,
+        "(information)",
+        None,
+        note=f"{mem_vec / n:.0f} bytes per game",
+    )
     return out
 
 
 def markdown(result: dict) -> str:
-    lines = [f"Machine: {result['machine']}; each figure measured for {result['budget_s']:g} s after a warm-up, "
-             "one thread.", "",
-             "| figure | ours | peer | peer's | ratio | goal | met |", "|---|---:|---|---:|---:|---|---|"]
+    lines = [
+        f"Machine: {result['machine']}; each figure measured for {result['budget_s']:g} s after a warm-up, one thread.",
+        "",
+        "| figure | ours | peer | peer's | ratio | goal | met |",
+        "|---|---:|---|---:|---:|---|---|",
+    ]
     for r in result["rows"]:
         ours = f"{r['ours']:,.0f} {r['unit']}" if r["ours"] is not None else "n/a"
         peer = f"{r['peer_value']:,.0f}" if r["peer_value"] is not None else "n/a"
@@ -356,8 +437,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(table)
     missed = [r for r in result["rows"] if r["met"] is False]
     for r in missed:
-        print(f"goal missed: {r['figure']}: {r['goal']} (measured {r['ours']:,.0f} {r['unit']}"
-              + (f", ratio {r['ratio']:.2f}x" if r["ratio"] else "") + ")")
+        print(
+            f"goal missed: {r['figure']}: {r['goal']} (measured {r['ours']:,.0f} {r['unit']}"
+            + (f", ratio {r['ratio']:.2f}x" if r["ratio"] else "")
+            + ")"
+        )
     return 0
 
 

@@ -125,3 +125,18 @@ def test_eq19_misprint_and_its_correction():
     assert not np.allclose((l * np.sin(S) - y) / (ve * np.sin(S) - vp), tau)  # printed Eq. 19
     # Eq. 20 as printed holds.
     assert np.allclose(-vp * l * np.sin(S) + x * vp, -ve * y * np.sin(S) + ve * x * np.cos(S))
+
+
+@pytest.mark.parametrize("params", PARAMS)
+def test_scalar_classifier_equals_the_vectorized_one(params):
+    rng = np.random.default_rng(5)
+    q = np.vstack(
+        [
+            rng.uniform(-6, 6, (3000, 2)),
+            part.transition_surface(params, 20),
+            part.barrier_surface(params, 20),
+            [[0.0, params.y_c], [0.0, 3.0], [2.0, 0.0], [0.0, -1.5]],
+        ]
+    )
+    expected = part.classify(q, params)
+    assert [part.classify_state(x, y, params) for x, y in q] == expected.tolist()
