@@ -33,8 +33,8 @@ OUTPUT = Path(__file__).resolve().parents[1] / "docs" / "accuracy_visual.md"
 CAMERAS = ("conventional", "omnidirectional")
 ESTIMATORS = ("constrained", "svd")
 NOISES = (0.0, 0.5, 1.0)
-PATTERNS = {"0.6 m": MarkerPattern.large(), "0.3 m": MarkerPattern.small()}
-DEFAULT = ("conventional", "constrained", "0.6 m")
+PATTERNS = {"0.9 m": MarkerPattern.robot(), "0.6 m": MarkerPattern.large(), "0.3 m": MarkerPattern.small()}
+DEFAULT = ("conventional", "constrained", "0.9 m")
 
 
 def c3_pose(pursuer_pose: np.ndarray, evader: np.ndarray, psi: float, d_e: float, mount: float) -> Pose:
@@ -185,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         "discs overlap, 1D points (Eq. 23 / [sin t, cos t]), `TrifocalEstimator`. Auxiliary views I1, I2 at "
         f"2 m and 1 m in front of the evader, averaged over {DEFAULT_AUX_FRAMES} frames each. Cameras at their "
         "defaults: 640x480, pinhole fx = 149 px (half-FOV 65 deg), catadioptric gamma = 137 px. Pattern: 9 "
-        "markers on a triangular prism, 0.6 m (default) or 0.3 m across. Errors: distance between the "
+        "markers on a triangular prism, 0.9 m (default), 0.6 m or 0.3 m across. Errors: distance between the "
         "estimated and true evader position in the pursuer's reduced frame. CRB: a draw from the Cramer-Rao "
         "covariance of the bearing model at the same pose (auxiliary noise / sqrt(frames), C3 noise per "
         "marker), i.e. what an efficient unbiased estimator would reach with the same information.",
@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## 2. The default set-up in play: Kalman filter on the estimate (every step of games)",
         "",
-        "Default `VisualPursuer` (constrained + Gauss-Newton, 0.6 m pattern, auxiliary views averaged over "
+        "Default `VisualPursuer` (constrained + Gauss-Newton, 0.9 m pattern, auxiliary views averaged over "
         f"{DEFAULT_AUX_FRAMES} frames, the odometry-frame constant-velocity Kalman filter), {args.games} games "
         "per line from random starts 1.5-5 m (in view), alternately against RandomEvader and "
         "UnpredictableEvader, dt = 0.01 s; every step with the evader 1-5 m away. 'memoryless' is the same "
@@ -230,12 +230,12 @@ def main(argv: list[str] | None = None) -> int:
                 name = "filtered (default)" if filtered else "memoryless"
                 bold = filtered and sigma == 0.5 and camera == DEFAULT[0]
                 cap = f"captured {g['captured']}/{g['games']}"
-                lines.append(row(f"{camera[:4]}, 0.6 m, {sigma:g} px, in play", name, g["err"], g["rel"], cap, bold))
+                lines.append(row(f"{camera[:4]}, 0.9 m, {sigma:g} px, in play", name, g["err"], g["rel"], cap, bold))
                 game_summary[(camera, sigma, filtered)] = g
             print(f"games {camera} {sigma} done ({time.time() - t0:.0f} s)", flush=True)
     d = game_summary[(DEFAULT[0], 0.5, True)]
     o = game_summary[("omnidirectional", 0.5, True)]
-    m0 = summary[(DEFAULT[0], "constrained", "0.6 m", 0.5)]
+    m0 = summary[(DEFAULT[0], "constrained", "0.9 m", 0.5)]
     lines += [
         "",
         f"**Goal (median < 1 % of range at 0.5 px, default set-up): conventional {100 * np.median(d['rel']):.2f} %,"
