@@ -63,7 +63,7 @@ ESTIMATORS: dict[str, tuple[str, bool]] = {
     "svd": ("svd", False),
     "svd-refined": ("svd", True),
 }
-"""Estimator names: the Eq. 26-constrained tensor with Gauss-Newton (default), without it, the paper's plain
+"""Estimator names: the Eq. 26-constrained tensor with Gauss-Newton, without it (the default), the paper's plain
 SVD tensor (Eqs. 24-28), and the SVD tensor followed by Gauss-Newton."""
 
 # Status codes of one frame (episode record "status"); what the pursuer does in each case.
@@ -227,8 +227,10 @@ class VisualPursuer(PolicyBase):
     Args:
         camera: "conventional" (pinhole, half-FOV 65 deg > S), "conventional-narrow" (40 deg),
             "omnidirectional", or a camera model.
-        estimator: a name of ``ESTIMATORS`` ("constrained" default; "svd" is the paper's).
-        pattern: the evader's marker pattern (default: 0.6 m, 9 markers).
+        estimator: a name of ``ESTIMATORS``: "constrained-linear" (default: the Eq. 26-structured estimate,
+            as accurate in play as with Gauss-Newton and 3x faster), "constrained" (+ Gauss-Newton), "svd"
+            (the paper's), "svd-refined".
+        pattern: the evader's marker pattern (default: ``MarkerPattern()``, 0.9 m, 9 markers).
         noise: image noise of the sensor (default 0.5 px; ``None`` for noise-free images).
         d_e, d_i: Algorithm 1's distances: I2 at d_e, I1 at d_e + d_i in front of the evader (1 m, 1 m).
         aux_frames: images averaged per auxiliary view at initialization.
@@ -243,7 +245,7 @@ class VisualPursuer(PolicyBase):
     def __init__(
         self,
         camera: str | Camera = "conventional",
-        estimator: str = "constrained",
+        estimator: str = "constrained-linear",
         *,
         pattern: MarkerPattern | None = None,
         noise: ImageNoise | None = DEFAULT_NOISE,
@@ -284,7 +286,11 @@ class VisualPursuer(PolicyBase):
             self.intrinsics = (fx, u0)
         method, refine = ESTIMATORS[estimator]
         kwargs: dict[str, Any] = {} if e_threshold is None else {"e_threshold": float(e_threshold)}
-        self.estimator = TrifocalEstimator(self.d_e, self.d_i, method=method, refine=refine, **kwargs)
+        # The structured estimator's degenerate case is tested directly (coincides_with_auxiliary_view), so
+        # Algorithm 1's transfer error is computed only for the paper's SVD tensor, which needs it.
+        self.estimator = TrifocalEstimator(
+            self.d_e, self.d_i, method=method, refine=refine, report_transfer_error=method == "svd", **kwargs
+        )
         self.detector = MarkerDetector.from_pattern(self.pattern)
         self.tracker = MarkerTracker(self.detector)
         self.filter = EvaderFilter(filter) if filter is not None else None

@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## 2. The default set-up in play: Kalman filter on the estimate (every step of games)",
         "",
-        "Default `VisualPursuer` (constrained + Gauss-Newton, 0.9 m pattern, auxiliary views averaged over "
+        "Default `VisualPursuer` (constrained-linear estimator, 0.9 m pattern, auxiliary views averaged over "
         f"{DEFAULT_AUX_FRAMES} frames, the odometry-frame constant-velocity Kalman filter), {args.games} games "
         "per line from random starts 1.5-5 m (in view), alternately against RandomEvader and "
         "UnpredictableEvader, dt = 0.01 s; every step with the evader 1-5 m away. 'memoryless' is the same "

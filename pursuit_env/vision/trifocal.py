@@ -706,7 +706,8 @@ class TrifocalEstimator:
     steps on the bearing reprojection error after either linear estimate (``joint``: over the points
     too, the ML estimate). With method "svd" a degenerate tensor (E > ``e_threshold``) gives
     ``ok=False``; the constrained estimate stays valid there (the known C1-C2 geometry removes the
-    degeneracy) and only reports ``degenerate=True``.
+    degeneracy) and only reports ``degenerate=True``; ``report_transfer_error=False`` skips computing E for
+    it (E is then NaN: a caller that tests the degenerate configuration itself saves ~20 % per frame).
     """
 
     def __init__(
@@ -718,6 +719,7 @@ class TrifocalEstimator:
         iterations: int = 3,
         joint: bool = True,
         e_threshold: float = DEFAULT_E_THRESHOLD,
+        report_transfer_error: bool = True,
     ) -> None:
         _check_distance(d_e, "d_e")
         _check_distance(d_i, "d_i")
@@ -730,6 +732,7 @@ class TrifocalEstimator:
         self.d_e, self.d_i = float(d_e), float(d_i)
         self.method, self.refine, self.iterations, self.joint = method, bool(refine), iterations, joint
         self.e_threshold = float(e_threshold)
+        self.report_transfer_error = bool(report_transfer_error)
         self.min_points = MIN_POINTS_SVD if method == "svd" else MIN_POINTS_CONSTRAINED
         self._n: int | None = None
 
@@ -793,9 +796,11 @@ class TrifocalEstimator:
                         )
                 if self.refine and self.iterations > 0:
                     pose = core.refine(pose, w, g3, sel, self.iterations, self.joint)
-                if T is None:
+                if T is None and self.report_transfer_error:
                     T = tensor_eq26(pose.phi3, pose.tx3, pose.ty3, self.d_i)
                     err = _transfer_error(T, core.dirs12[0, sel], core.dirs12[1, sel], w)
+                elif T is None:
+                    err = math.nan
         except (np.linalg.LinAlgError, ValueError) as exc:
             return _failed(m, f"estimation failed: {exc}")
         x, y = pose.evader_position(self.d_e)
