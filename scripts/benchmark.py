@@ -36,7 +36,11 @@ def league_main(argv: Sequence[str] | None) -> int:
     params = GameParams()
     pursuers = list(args.pursuers) + [f"model:{p}" for p in args.pursuer_model]
     evaders = list(args.evaders) + [f"model:{p}" for p in args.evader_model]
-    starts = league.league_starts(args.starts, args.seed)
+    cones = {p: league.start_cone(p) for p in pursuers}
+
+    def starts(pursuer: str):
+        return league.league_starts(args.starts, args.seed, half_angle=cones[pursuer])
+
     tasks = league.league_tasks(
         pursuers, evaders, starts, seed=args.seed, dt=args.dt, max_time=args.max_time, params=params
     )

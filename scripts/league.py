@@ -44,14 +44,26 @@ class GameTask:
     params: GameParams
 
 
-def league_starts(n: int, seed: int, r_min: float = 1.05, r_max: float = 5.0) -> np.ndarray:
-    """``n`` seeded starts, uniform in area over the annulus r_min <= r <= r_max (all angles), in units of l."""
+def league_starts(n: int, seed: int, r_min: float = 1.05, r_max: float = 5.0, half_angle: float = np.pi) -> np.ndarray:
+    """``n`` seeded starts, uniform in area over the annulus r_min <= r <= r_max, at bearings |phi| <=
+    ``half_angle`` (all angles by default), in units of l."""
     if n < 1:
         raise ValueError(f"the league needs at least one start, got {n}")
     rng = np.random.default_rng(seed)
     r = np.sqrt(rng.uniform(r_min**2, r_max**2, n))
-    phi = rng.uniform(-np.pi, np.pi, n)
+    phi = rng.uniform(-half_angle, half_angle, n)
     return np.stack([r * np.sin(phi), r * np.cos(phi)], axis=-1)
+
+
+def start_cone(pursuer: str) -> float:
+    """Half-angle of the bearings a pursuer can start from: a forward camera's pursuer starts with the
+    evader in view (Theorem 2's premise: "if the evader is initially visible"), 90 % of its half-FOV;
+    every other pursuer from all around (pi)."""
+    from policies.registry import make_pursuer
+    from pursuit_env.cameras import PinholeCamera
+
+    camera = getattr(make_pursuer(pursuer), "camera", None) if pursuer.startswith("visual") else None
+    return 0.9 * camera.half_fov if isinstance(camera, PinholeCamera) else float(np.pi)
 
 
 def resolve_evader_spec(spec: str, start_index: int, seed: int) -> str:
@@ -73,11 +85,13 @@ def league_tasks(
     params: GameParams,
 ) -> list[GameTask]:
     """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
-    randomness from the same start."""
+    randomness from the same start. ``starts`` is an array, or a function of the pursuer's spec returning
+    one (so that camera pursuers get starts in view)."""
     tasks = []
     for p in pursuers:
+        ps = starts(p) if callable(starts) else starts
         for e in evaders:
-            for i, s in enumerate(starts):
+            for i, s in enumerate(ps):
                 tasks.append(GameTask(p, e, i, (float(s[0]), float(s[1])), seed + 1000 * i, dt, max_time, params))
     return tasks
 

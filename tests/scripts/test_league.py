@@ -74,3 +74,11 @@ def test_cli_league(tmp_path, capsys):
     )
     assert rc == 0
     assert (tmp_path / "league.md").exists() and "feedback" in capsys.readouterr().out
+
+
+def test_camera_pursuers_start_with_the_evader_in_view():
+    cone = league.start_cone("visual-conventional")
+    assert 0 < cone < np.deg2rad(65)
+    assert league.start_cone("feedback") == pytest.approx(np.pi)
+    starts = league.league_starts(100, 3, half_angle=cone)
+    assert np.all(np.abs(np.arctan2(starts[:, 0], starts[:, 1])) <= cone)
