@@ -19,6 +19,7 @@ SCRIPT_COMMANDS = {
     "benchmark": "scripts.benchmark",
     "train-evader": "scripts.train_evader",
     "train-pursuer": "scripts.train_pursuer",
+    "train-rllib": "scripts.train_rllib",
 }
 
 

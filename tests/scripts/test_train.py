@@ -1,0 +1,188 @@
+"""scripts/train_evader.py and train_pursuer.py: seconds-long training runs, save / reload, metadata, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from policies.learned import LearnedEvader, LearnedPursuer, load_metadata, model_paths  # noqa: E402
+from policies.pursuers import OpenLoopPursuer  # noqa: E402
+from policies.registry import make_evader, make_pursuer  # noqa: E402
+from pursuit_env import cli  # noqa: E402
+from pursuit_env.envs.single_agent import EvaderEnv  # noqa: E402
+from pursuit_env.game.value import game_value  # noqa: E402
+from pursuit_env.params import GameParams  # noqa: E402
+from scripts.train_evader import (  # noqa: E402
+    CachedOpenLoopPursuer,
+    StartPool,
+    TrainConfig,
+    _EvaderVec,
+    build_pursuer,
+    evaluate,
+    make_vec_env,
+    summarize,
+    train,
+)
+
+
+def _cfg(tmp_path, **kw) -> TrainConfig:
+    base = dict(
+        role="evader",
+        opponent="feedback",
+        total_timesteps=256,
+        n_envs=4,
+        n_eval_starts=2,
+        max_time=3.0,
+        progress=False,
+        out=str(tmp_path / "run") if tmp_path is not None else "unused",
+    )
+    return TrainConfig(**{**base, **kw})
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    return train(_cfg(tmp_path_factory.mktemp("evader"), eval_freq=128, checkpoint_freq=128))
+
+
+def test_training_saves_a_model_that_reloads_and_predicts_identically(trained):
+    zip_path, json_path = model_paths(trained.model_path)
+    assert zip_path.is_file() and json_path.is_file()
+    assert list((zip_path.parent / "checkpoints").glob("model_*_steps.zip"))
+    reloaded = LearnedEvader(trained.model_path)
+    obs = np.random.default_rng(0).uniform(-1, 1, (20, 9)).astype(np.float32)
+    a_mem = trained.model.predict(obs, deterministic=True)[0]
+    a_disk = reloaded.model.predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(a_mem, a_disk)
+    # the policy plays the same game from the folder spec of the registry as from memory
+    start, params = (2.0, 1.0), GameParams()
+    mem = evaluate(
+        lambda: (make_pursuer("feedback"), LearnedEvader(model=trained.model, metadata=trained.metadata)),
+        np.array([start]),
+        params,
+        0.05,
+        3.0,
+    )
+    disk = evaluate(
+        lambda: (make_pursuer("feedback"), make_evader(f"model:{zip_path.parent}")),
+        np.array([start]),
+        params,
+        0.05,
+        3.0,
+    )
+    assert mem == disk
+
+
+def test_metadata_round_trips(trained):
+    meta = load_metadata(trained.model_path)
+    assert json.dumps(meta, sort_keys=True) == json.dumps(
+        {"format": meta["format"], "format_version": meta["format_version"], **trained.metadata}, sort_keys=True
+    )
+    assert meta["role"] == "evader" and meta["pursuer"] == "feedback" and meta["vec_env"] == "native"
+    assert meta["num_timesteps"] >= 256 and meta["seed"] == 0
+    assert meta["observation"]["fields"][0] == "x" and meta["params"]["v_evader"] == 0.5
+    assert len(meta["evaluations"]) >= 1  # the periodic evaluation at 128 steps
+    per_start = meta["final_evaluation"]["per_start"]
+    assert len(per_start) == 2
+    for r in per_start:
+        assert r["game_value"] == pytest.approx(float(game_value(*r["start"])))
+
+
+def test_loading_for_other_params_fails_clearly(trained):
+    with pytest.raises(ValueError, match=r"trained for GameParams\(v_pursuer=1.0, v_evader=0.5"):
+        LearnedEvader(trained.model_path, params=GameParams(v_evader=0.4))
+    ev = LearnedEvader(trained.model_path)
+    with pytest.raises(ValueError, match="retrain"):
+        ev.reset(GameParams(b=0.5), np.random.default_rng(0), 0.05)
+    with pytest.raises(ValueError, match="trained as the 'evader'"):
+        LearnedPursuer(trained.model_path)
+
+
+def test_native_vector_env_resets_ended_games_in_the_same_step():
+    venv = make_vec_env(_cfg(None, out="unused", max_time=0.2, dt=0.05), None, None)
+    venv.seed(1)
+    venv.reset()
+    dones = []
+    for _ in range(4):
+        obs, reward, done, infos = venv.step(np.zeros((4, 2)))
+        dones.append(done)
+    assert np.all(dones[-1]) and not np.any(np.array(dones[:-1]))  # truncated at 0.2 s = 4 steps
+    assert np.all(obs[:, 8] == 0.0)  # the returned observations are fresh starts (time fraction 0)
+    for info in infos:
+        assert info["terminal_observation"][8] == pytest.approx(1.0) and info["TimeLimit.truncated"]
+        assert info["episode"]["l"] == 4
+
+
+def test_start_pools_are_sampled_in_both_env_kinds():
+    pool = np.array([[2.0, 1.0], [-3.0, 0.5]])
+    env = StartPool(EvaderEnv(), pool, seed=0)
+    seen = {tuple(np.round(env.reset(seed=s)[1]["reduced_state"], 9)) for s in range(20)}
+    assert seen == {tuple(p) for p in pool}
+    native = _EvaderVec(8)
+    native.start_pool = pool
+    obs, _ = native.reset(seed=0)
+    assert {tuple(np.round(o[:2].astype(float), 5)) for o in obs} <= {tuple(p) for p in pool}
+
+
+def test_cached_open_loop_replays_the_same_plan():
+    params, rng = GameParams(), np.random.default_rng(0)
+    start = np.array([1.5, 2.0])
+    plain, cached = OpenLoopPursuer(), CachedOpenLoopPursuer()
+    plain.reset(params, rng, 0.05)
+    cached.reset(params, rng, 0.05)
+    np.testing.assert_array_equal(plain.act(start), cached.act(start))
+    again = CachedOpenLoopPursuer(cached.cache)
+    again.reset(params, rng, 0.05)
+    np.testing.assert_array_equal(again.act(start + 1e-12), plain._plan[0])
+    assert len(again.cache) == 1 and again._plan is cached.cache[next(iter(cached.cache))]
+
+
+def test_evaluate_and_summarize_measure_regret_against_the_value():
+    starts = np.array([[0.0, 3.0], [2.0, -2.0]])
+    res = evaluate(lambda: (make_pursuer("feedback"), make_evader("optimal")), starts, GameParams(), 0.05, 20.0)
+    s = summarize(res, 20.0)
+    assert s["captured"] == 2 and s["escaped"] == 0
+    for r in res:
+        assert abs(r["regret"]) <= 2 * 0.05 and r["regret"] == pytest.approx(r["capture_time"] - r["game_value"])
+    assert s["max_regret"] == max(r["regret"] for r in res)
+
+
+def test_unavailable_or_unknown_pursuers_fail_clearly():
+    with pytest.raises(ValueError, match="must be one of"):
+        build_pursuer("teleporter")
+    try:
+        import policies.visual  # noqa: F401
+    except ImportError:
+        with pytest.raises(ValueError, match="VisualPursuer, which is not importable"):
+            build_pursuer("visual-omni")
+
+
+def test_cli_trains_and_the_model_plays(tmp_path, capsys):
+    out = tmp_path / "cli-run"
+    argv = ["train-evader", "--pursuer", "pure-pursuit", "--algo", "a2c", "--timesteps", "64", "--n-envs", "2"]
+    argv += ["--vec-env", "dummy", "--max-time", "2", "--eval-starts", "1", "--no-progress", "--out", str(out)]
+    assert cli.main(argv) == 0
+    assert "vs pure-pursuit" in capsys.readouterr().out
+    assert load_metadata(out)["algo"] == "a2c"
+    assert cli.main(["play", "--evader", f"model:{out}", "--pursuer", "feedback", "--start", "2,1", "--json"]) == 0
+    played = json.loads(capsys.readouterr().out)
+    assert played["captured"] and played["regret"] <= 0.02
+    with pytest.raises(SystemExit) as err:
+        cli.main(["train-evader", "--pursuer", "teleporter", "--out", str(tmp_path / "x")])
+    assert err.value.code == 2 and "must be one of" in capsys.readouterr().err
+
+
+def test_cli_trains_a_pursuer_with_sac(tmp_path, capsys):
+    out = tmp_path / "pursuer"
+    argv = ["train-pursuer", "--evader", "straight:1.0", "--algo", "sac", "--timesteps", "64", "--n-envs", "1"]
+    argv += ["--max-time", "2", "--eval-starts", "1", "--no-progress", "--out", str(out)]
+    assert cli.main(argv) == 0
+    meta = load_metadata(out)
+    assert meta["role"] == "pursuer" and meta["evader"] == "straight:1.0" and meta["vec_env"] == "dummy"
+    pursuer = make_pursuer(f"model:{out}")
+    pursuer.reset(GameParams(), np.random.default_rng(0), 0.05)
+    u = pursuer.act(np.array([1.0, 2.0]))
+    assert u.shape == (2,) and np.all(np.abs(u) <= 1.0)
