@@ -12,14 +12,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from policies import (
-    FeedbackPursuer,
-    OpenLoopPursuer,
-    OptimalEvader,
-    PurePursuitPursuer,
-    RandomEvader,
-    StraightLineEvader,
-)
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.pursuit_parallel import (
@@ -32,15 +24,14 @@ from pursuit_env.envs.pursuit_parallel import (
 from pursuit_env.game.simulate import validate_evader_velocity, validate_wheel_speeds
 from pursuit_env.params import GameParams
 
-PURSUER_PRESETS = {"feedback": FeedbackPursuer, "pure-pursuit": PurePursuitPursuer, "open-loop": OpenLoopPursuer}
-EVADER_PRESETS = {"random": RandomEvader, "optimal": OptimalEvader, "straight": StraightLineEvader}
 
-
-def _policy(policy: Any, presets: dict[str, type], role: str) -> Any:
+def _policy(policy: Any, role: str) -> Any:
+    """A policy instance, or one built from a ``policies.registry`` spec such as ``"feedback"``,
+    ``"visual-omni"``, ``"straight:1.57"`` or ``"model:PATH"``."""
     if isinstance(policy, str):
-        if policy not in presets:
-            raise ValueError(f"{role} must be one of {sorted(presets)} or a policy instance, got {policy!r}")
-        return presets[policy]()
+        from policies.registry import make_evader, make_pursuer
+
+        return make_pursuer(policy) if role == "pursuer" else make_evader(policy)
     if not (callable(getattr(policy, "reset", None)) and callable(getattr(policy, "act", None))):
         raise ValueError(f"{role} {policy!r} is not a policy: it needs reset(params, rng, dt) and act(observation)")
     return policy
@@ -148,7 +139,7 @@ class EvaderEnv(_SingleAgentEnv):
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
-        self.pursuer = _policy(pursuer, PURSUER_PRESETS, "pursuer")
+        self.pursuer = _policy(pursuer, "pursuer")
         kind = getattr(self.pursuer, "observation_kind", "state")
         if kind not in sp.PURSUER_OBS_KINDS:
             raise ValueError(f"pursuer.observation_kind must be one of {sp.PURSUER_OBS_KINDS}, got {kind!r}")
@@ -245,7 +236,7 @@ class PursuerEnv(_SingleAgentEnv):
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
-        self.evader = _policy(evader, EVADER_PRESETS, "evader")
+        self.evader = _policy(evader, "evader")
         game = PursuitGame(
             pursuer_obs=pursuer_obs,
             camera=camera,
@@ -284,4 +275,4 @@ class PursuerEnv(_SingleAgentEnv):
         return obs, reward, game.captured, game.truncated, game.info()
 
 
-__all__ = ["EVADER_PRESETS", "PURSUER_PRESETS", "EvaderEnv", "PursuerEnv"]
+__all__ = ["EvaderEnv", "PursuerEnv"]

@@ -199,3 +199,17 @@ def test_sb3_subproc_vec_env_spawn() -> None:
     """Spawned workers unpickle the env factory (the SubprocVecEnv default on macOS and Windows)."""
     vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
     _run_sb3_vec_env(vec_env.SubprocVecEnv, start_method="spawn")
+
+
+def test_fixed_opponents_by_registry_spec():
+    import gymnasium as gym
+
+    env = gym.make("PursuitEvasion/Evader-v0", pursuer="visual-conventional", start=(0.5, 2.5))
+    env.reset(seed=0)
+    _, reward, *_ = env.step(env.action_space.sample())
+    assert reward > 0
+    env = gym.make("PursuitEvasion/Pursuer-v0", evader="straight:1.0")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (2,)
+    with pytest.raises(ValueError, match="unknown pursuer"):
+        gym.make("PursuitEvasion/Evader-v0", pursuer="telepathic")
