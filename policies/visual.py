@@ -24,6 +24,13 @@ from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, Omnidirection
 from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, render_markers
 from pursuit_env.game.kinematics import ddr_pose_after, twist_to_wheel_speeds
 from pursuit_env.params import GameParams
+from pursuit_env.vision.calibration import (
+    CalibrationError,
+    CalibrationResult,
+    RefinedCalibration,
+    recommended_third_views,
+    refine_calibration,
+)
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker, detect_markers
 from pursuit_env.vision.trifocal import TrifocalEstimator, points_from_bearings, points_from_pixels
 
@@ -235,8 +242,10 @@ class VisualPursuer(PolicyBase):
         d_e, d_i: Algorithm 1's distances: I2 at d_e, I1 at d_e + d_i in front of the evader (1 m, 1 m).
         aux_frames: images averaged per auxiliary view at initialization.
         filter: a ``FilterConfig`` for the Kalman filter, or ``None`` for the paper's memoryless estimate.
-        intrinsics: ``None`` (the conventional camera's true (fx, u0)) or ``(fx, u0)``, e.g. from the
-            self-calibration of Algorithm 1 step 3 (issue 5). Conventional cameras only.
+        intrinsics: ``None`` (the conventional camera's true (fx, u0)), ``(fx, u0)``, or ``"self-calibrate"``:
+            Algorithm 1 step 3 at every reset, from the auxiliary views plus the recipe's six in-place turns
+            (``recommended_third_views``) and a bundle adjustment (``refine_calibration``); a calibration that
+            fails raises ``CalibrationError``. Conventional cameras only.
         e_threshold: the transfer-error threshold of Algorithm 1 (rad).
     """
 
@@ -253,7 +262,7 @@ class VisualPursuer(PolicyBase):
         d_i: float = 1.0,
         aux_frames: int = DEFAULT_AUX_FRAMES,
         filter: FilterConfig | None = FilterConfig(),  # noqa: A002 - the paper's word
-        intrinsics: tuple[float, float] | None = None,
+        intrinsics: tuple[float, float] | str | None = None,
         e_threshold: float | None = None,
     ) -> None:
         self.camera = _make_camera(camera)
@@ -275,7 +284,19 @@ class VisualPursuer(PolicyBase):
             raise ValueError(f"VisualPursuer: filter must be a FilterConfig or None, got {filter!r}")
         self.filter_config = filter
         self.conventional = isinstance(self.camera, PinholeCamera)
-        if intrinsics is None:
+        self.self_calibrate = isinstance(intrinsics, str)
+        self.calibration: RefinedCalibration | None = None
+        if self.self_calibrate:
+            if intrinsics != "self-calibrate":
+                raise ValueError(
+                    f"VisualPursuer: intrinsics must be None, (fx, u0) or 'self-calibrate', got {intrinsics!r}"
+                )
+            if not self.conventional:
+                raise ValueError("VisualPursuer: self-calibration applies to the conventional camera only")
+            if self.camera.mount_offset != 0.0:
+                raise ValueError("VisualPursuer: self-calibration turns the camera in place: it needs mount_offset 0")
+            self.intrinsics = None  # set at reset, from the calibration views
+        elif intrinsics is None:
             self.intrinsics = (float(self.camera.fx), float(self.camera.u0)) if self.conventional else None
         else:
             if not self.conventional:
@@ -342,6 +363,57 @@ class VisualPursuer(PolicyBase):
             return out
         return np.where(keep[:, None], out, np.nan)
 
+    def view_pixels(self, c2_pose: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Marker centroids (K, 2) from a camera pose ``(x, y, phi)`` in the C2 frame (C2 at the origin facing
+        +y, the evader at (0, d_e), phi CCW from +y), averaged over ``aux_frames`` images."""
+        x, y, phi = (float(a) for a in c2_pose)
+        # The C2 frame is the world turned by pi about the evader's front point (0, d_e).
+        pose = np.array([-x, self.d_e - y, phi - math.pi / 2])
+        noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
+        frames = self.aux_frames if noisy else 1
+        acc = np.zeros((self.detector.n_markers, 2))
+        seen = np.zeros(self.detector.n_markers)
+        for _ in range(frames):
+            px = detect_markers(self.sensor.render(pose, np.zeros(2), math.pi / 2, rng), self.detector)
+            ok = np.isfinite(px[:, 0])
+            acc[ok] += px[ok]
+            seen += ok
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = acc / seen[:, None]
+        out[seen < 0.5 * frames] = np.nan
+        return out
+
+    def calibrate(self, pixels_c1: np.ndarray, pixels_c2: np.ndarray, rng: np.random.Generator | None) -> None:
+        """Algorithm 1 step 3 (Faugeras et al. 2000, in the measured recipe of docs/calibration.md): turn the
+        camera in place at C2 and C1 (``recommended_third_views``), start from the in-place homography and
+        bundle-adjust all eight views with C1, C2 known. Sets ``intrinsics``; raises ``CalibrationError``."""
+        extra = recommended_third_views(
+            self.d_e,
+            self.d_i,
+            pattern_radius=self.pattern.scale / math.sqrt(3.0),
+            half_fov=self.camera.half_fov - math.radians(1.0),
+        )
+        views = [pixels_c1, pixels_c2] + [self.view_pixels(pose, rng) for pose in extra]
+        columns = np.array([v[:, 0] for v in views])
+        seen = np.all(np.isfinite(columns), axis=0)
+        if np.count_nonzero(seen) < 7:
+            reason = f"needs 7 markers seen in all {len(views)} views, got {int(seen.sum())}"
+            raise CalibrationError(CalibrationResult(math.nan, math.nan, math.nan, False, reason))
+        known = {0: np.array([0.0, -self.d_i, 0.0]), 1: np.zeros(3)}
+        poses = np.vstack([known[0], known[1], extra])
+        noise = self.sensor.noise.pixel_std if self.sensor.noise is not None else 0.0
+        result = refine_calibration(
+            columns[:, seen],
+            known_poses=known,
+            initial_poses=poses,
+            shared_centres=[[1, 2, 3, 4, 5], [0, 6, 7]],
+            pixel_sigma=max(noise, RENDER_FLOOR_PX) / math.sqrt(self.aux_frames),
+        )
+        self.calibration = result
+        if not result.ok:
+            raise CalibrationError(result)
+        self.intrinsics = (float(result.fx), float(result.u0))
+
     def marker_radius_px(self, distance: float) -> float:
         """Image radius (px) of a marker ``distance`` metres away, as the renderer clips it."""
         d = max(distance, 1e-3)
@@ -361,9 +433,14 @@ class VisualPursuer(PolicyBase):
         return ok & (np.min(d2, axis=1) >= limit * limit)
 
     def initialize(self, rng: np.random.Generator | None) -> None:
-        """Algorithm 1, steps 1-2 and 4-5: the auxiliary images I1 (C1, d_e + d_i) and I2 (C2, d_e)."""
-        u = self.points_1d(self.auxiliary_pixels(self.d_e + self.d_i, rng))
-        v = self.points_1d(self.auxiliary_pixels(self.d_e, rng))
+        """Algorithm 1, steps 1-5: the auxiliary images I1 (C1, d_e + d_i) and I2 (C2, d_e); with
+        ``intrinsics="self-calibrate"`` also step 3, the conventional camera's (fx, u0) from extra views."""
+        pixels_c1 = self.auxiliary_pixels(self.d_e + self.d_i, rng)
+        pixels_c2 = self.auxiliary_pixels(self.d_e, rng)
+        if self.self_calibrate:
+            self.calibrate(pixels_c1, pixels_c2, rng)
+        u = self.points_1d(pixels_c1)
+        v = self.points_1d(pixels_c2)
         self.aux_points = (u, v)
         self.aux_bearings = np.arctan2(np.stack([u[:, 0], v[:, 0]]), np.stack([u[:, 1], v[:, 1]]))
         self.estimator.initialize(u, v)
