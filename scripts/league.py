@@ -240,7 +240,8 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
 
 def meta_line(meta: dict) -> str:
     return (
-        f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, all angles; "
+        f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, "
+        "all angles; "
         "the forward conventional camera's pursuer starts within 90 % of its half-FOV, Theorem 2's premise), "
         f"dt = {meta['dt']} s, max_time = {meta['max_time']} s, params {meta['params']}; regret = capture time "
         f"- game value, over captured games."
