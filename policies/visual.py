@@ -344,31 +344,15 @@ class VisualPursuer(PolicyBase):
     def auxiliary_pixels(self, distance: float, rng: np.random.Generator | None) -> np.ndarray:
         """Marker centroids (K, 2) of the view ``distance`` in front of the evader, averaged over
         ``aux_frames`` images (NaN for markers seen in fewer than half of them)."""
-        pose = aux_camera_pose(distance, self.camera.mount_offset)
-        noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
-        frames = self.aux_frames if noisy else 1
-        acc = np.zeros((self.detector.n_markers, 2))
-        seen = np.zeros(self.detector.n_markers)
-        for _ in range(frames):
-            img = self.sensor.render(pose, np.zeros(2), math.pi / 2, rng)
-            px = detect_markers(img, self.detector)
-            ok = np.isfinite(px[:, 0])
-            acc[ok] += px[ok]
-            seen += ok
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = acc / seen[:, None]
-        out[seen < 0.5 * frames] = np.nan
+        out = self.averaged_pixels(aux_camera_pose(distance, self.camera.mount_offset), rng)
         keep = self.separated(out, distance)
         if np.count_nonzero(keep) < self.estimator.min_points:  # too crowded to be choosy
             return out
         return np.where(keep[:, None], out, np.nan)
 
-    def view_pixels(self, c2_pose: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """Marker centroids (K, 2) from a camera pose ``(x, y, phi)`` in the C2 frame (C2 at the origin facing
-        +y, the evader at (0, d_e), phi CCW from +y), averaged over ``aux_frames`` images."""
-        x, y, phi = (float(a) for a in c2_pose)
-        # The C2 frame is the world turned by pi about the evader's front point (0, d_e).
-        pose = np.array([-x, self.d_e - y, phi - math.pi / 2])
+    def averaged_pixels(self, pose: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Marker centroids (K, 2) seen from the pursuer ``pose`` of an evader at the origin facing +y, averaged
+        over ``aux_frames`` images (one if noise-free), NaN for markers seen in fewer than half of them."""
         noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
         frames = self.aux_frames if noisy else 1
         acc = np.zeros((self.detector.n_markers, 2))
@@ -382,6 +366,12 @@ class VisualPursuer(PolicyBase):
             out = acc / seen[:, None]
         out[seen < 0.5 * frames] = np.nan
         return out
+
+    def view_pixels(self, c2_pose: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """``averaged_pixels`` from a camera pose ``(x, y, phi)`` in the C2 frame (C2 at the origin facing +y,
+        the evader at (0, d_e), phi CCW from +y); the C2 frame is the world turned by pi about (0, d_e)."""
+        x, y, phi = (float(a) for a in c2_pose)
+        return self.averaged_pixels(np.array([-x, self.d_e - y, phi - math.pi / 2]), rng)
 
     def calibrate(self, pixels_c1: np.ndarray, pixels_c2: np.ndarray, rng: np.random.Generator | None) -> None:
         """Algorithm 1 step 3 (Faugeras et al. 2000, in the measured recipe of docs/calibration.md): turn the

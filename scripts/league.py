@@ -16,18 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from policies.registry import SCRIPTED_EVADERS
 from pursuit_env.params import GameParams
 
 DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
-DEFAULT_EVADERS = (
-    "optimal",
-    "unpredictable",
-    "random",
-    "straight",
-    "dispersal-juke",
-    "universal-juke",
-    "barrier-hugger",
-)
+DEFAULT_EVADERS = SCRIPTED_EVADERS
 
 
 @dataclass(frozen=True)
