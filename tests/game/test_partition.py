@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pursuit_env import GameParams
 from pursuit_env.game import kinematics as kin
@@ -140,3 +142,11 @@ def test_scalar_classifier_equals_the_vectorized_one(params):
     )
     expected = part.classify(q, params)
     assert [part.classify_state(x, y, params) for x, y in q] == expected.tolist()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-8, 8, allow_nan=False), st.floats(-8, 8, allow_nan=False))
+def test_partition_symmetry_property(x, y):
+    p = GameParams()
+    c = part.classify_state(x, y, p)
+    assert c == part.classify_state(-x, y, p) == part.classify_state(x, -y, p) == part.classify_state(-x, -y, p)

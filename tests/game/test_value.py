@@ -152,3 +152,9 @@ def test_rotation_phase_table_matches_the_exact_search():
     exact = optimal_evader_direction(q, P, use_table=False)
     angle = np.abs(np.angle((fast[:, 0] + 1j * fast[:, 1]) / (exact[:, 0] + 1j * exact[:, 1])))
     assert np.median(angle) < 1e-3 and angle.max() < 0.01
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-P.S, P.S), st.sampled_from([1.0, -1.0]))
+def test_zero_on_the_usable_part_property(s, side):
+    assert game_value(P.l * np.sin(s), side * P.l * np.cos(s)) == pytest.approx(0.0, abs=1e-12)
