@@ -103,19 +103,23 @@ def vector_rate(n: int, learner: str, budget: float) -> float:
     env = EvaderVectorEnv(n) if learner == "evader" else PursuerVectorEnv(n)
     env.reset(seed=0)
     env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(8)]
+    rate = batched_rate(env.step, [env.action_space.sample() for _ in range(8)], n, budget)
+    env.close()
+    return rate
+
+
+def batched_rate(step: Callable[[object], object], actions: list, n: int, budget: float) -> float:
+    """Game-steps per second of ``step`` on batches of ``n`` games, cycling through pre-drawn ``actions``."""
     k = [0]
 
     def run() -> int:
         steps = max(1, 2_000 // n)
         for _ in range(steps):
-            env.step(actions[k[0] % 8])
+            step(actions[k[0] % len(actions)])
             k[0] += 1
         return steps * n
 
-    rate = timed(run, budget)
-    env.close()
-    return rate
+    return timed(run, budget)
 
 
 class NumpyFloor:
@@ -160,17 +164,7 @@ class NumpyFloor:
 def floor_rate(n: int, feedback: bool, budget: float) -> float:
     env = NumpyFloor(n, feedback, GameParams())
     rng = np.random.default_rng(0)
-    actions = [np.clip(rng.uniform(-1, 1, (n, 2)), -0.7, 0.7) for _ in range(8)]
-    k = [0]
-
-    def run() -> int:
-        steps = max(1, 2_000 // n)
-        for _ in range(steps):
-            env.step(actions[k[0] % 8])
-            k[0] += 1
-        return steps * n
-
-    return timed(run, budget)
+    return batched_rate(env.step, [np.clip(rng.uniform(-1, 1, (n, 2)), -0.7, 0.7) for _ in range(8)], n, budget)
 
 
 def vmas_rate(n: int, budget: float) -> float | None:
@@ -183,17 +177,9 @@ def vmas_rate(n: int, budget: float) -> float | None:
     env = vmas.make_env("simple_tag", num_envs=n, device="cpu", continuous_actions=True, seed=0)
     env.reset()
     gen = torch.Generator().manual_seed(0)
-    acts = [[torch.rand((n, 2), generator=gen) * 2 - 1 for _ in env.agents] for _ in range(4)]
-    k = [0]
-
-    def run() -> int:
-        steps = max(1, 2_000 // n)
-        for _ in range(steps):
-            env.step(acts[k[0] % 4])
-            k[0] += 1
-        return steps * n
-
-    return timed(run, budget)
+    return batched_rate(
+        env.step, [[torch.rand((n, 2), generator=gen) * 2 - 1 for _ in env.agents] for _ in range(4)], n, budget
+    )
 
 
 def visual_rate(camera: str, budget: float, with_render: bool) -> float | None:
