@@ -370,7 +370,39 @@ def check_render_mode(render_mode: str | None) -> None:
 # --- the PettingZoo env ------------------------------------------------------------------------------
 
 
-class PursuitEvasionEnv(ParallelEnv):
+class GameRendering:
+    """``render()`` and ``close()`` shared by the parallel and the single-agent envs (they hold ``game``,
+    ``render_mode``, ``render_partition`` and ``_window``)."""
+
+    game: PursuitGame
+    render_mode: str | None
+    render_partition: bool
+    _window: HumanWindow | None
+
+    def _warn(self, message: str) -> None:
+        warnings.warn(message, stacklevel=3)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            self._warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if not self.game.started:
+            raise EpisodeEndedError("render() called before reset()")
+        frame = self.game.render_frame(self.render_partition)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = HumanWindow("pursuit-env")
+        self._window.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
+class PursuitEvasionEnv(GameRendering, ParallelEnv):
     """The DDR pursuer vs omnidirectional evader game of Ruiz et al. as a PettingZoo ParallelEnv.
 
     ## Description
@@ -571,27 +603,6 @@ class PursuitEvasionEnv(ParallelEnv):
         if agent == sp.PURSUER:
             return np.array(self.game.q) if self.game.pursuer_obs == "state" else self.game.image
         raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            warnings.warn(
-                "render() called without a render_mode; pass render_mode='rgb_array' or 'human'", stacklevel=2
-            )
-            return None
-        if not self.game.started:
-            raise EpisodeEndedError("render() called before reset()")
-        frame = self.game.render_frame(self.render_partition)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._window is None:
-            self._window = HumanWindow("pursuit-env")
-        self._window.show(frame)
-        return None
-
-    def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
 
 
 def parallel_env(**kwargs: Any) -> PursuitEvasionEnv:

@@ -16,7 +16,7 @@ from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.pursuit_parallel import (
     RENDER_MODES,
-    EpisodeEndedError,
+    GameRendering,
     HumanWindow,
     PursuitGame,
     check_render_mode,
@@ -37,7 +37,7 @@ def _policy(policy: Any, role: str) -> Any:
     return policy
 
 
-class _SingleAgentEnv(gym.Env):
+class _SingleAgentEnv(GameRendering, gym.Env):
     """Common parts: the engine, seeding, rendering and the step guard."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}
@@ -60,24 +60,8 @@ class _SingleAgentEnv(gym.Env):
         self._np_random = self.game.rng  # `env.np_random` is the game's generator
         self._np_random_seed = seed if seed is not None else getattr(self, "_np_random_seed", None)
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        if not self.game.started:
-            raise EpisodeEndedError("render() called before reset()")
-        frame = self.game.render_frame(self.render_partition)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._window is None:
-            self._window = HumanWindow("pursuit-env")
-        self._window.show(frame)
-        return None
-
-    def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+    def _warn(self, message: str) -> None:
+        gym.logger.warn(message)
 
     def _reward(self, step: float, r_before: float) -> float:
         """Evader's reward: the time survived plus the optional potential-based distance shaping."""

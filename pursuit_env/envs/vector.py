@@ -170,6 +170,13 @@ class _GameVectorEnv(VectorEnv):
         self._started = True
         return self._observations(), self._infos(np.zeros(self.num_envs, dtype=bool), np.full(self.num_envs, np.nan))
 
+    def _set_spaces(self, observation: Any, action: Any) -> None:
+        """The single-game spaces and their batched (N-game) versions."""
+        self.single_observation_space = observation
+        self.single_action_space = action
+        self.observation_space = batch_space(observation, self.num_envs)
+        self.action_space = batch_space(action, self.num_envs)
+
     def _actions(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions, dtype=float)
         if a.shape != (self.num_envs, 2):
@@ -305,10 +312,9 @@ class EvaderVectorEnv(_GameVectorEnv):
             shaping=shaping,
             render_mode=render_mode,
         )
-        self.single_observation_space = sp.evader_observation_space(self.params, self.max_time, self.start_radius_max)
-        self.single_action_space = sp.evader_action_space()
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._set_spaces(
+            sp.evader_observation_space(self.params, self.max_time, self.start_radius_max), sp.evader_action_space()
+        )
 
     def _controls(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = self.q
@@ -373,10 +379,10 @@ class PursuerVectorEnv(_GameVectorEnv):
             shaping=shaping,
             render_mode=render_mode,
         )
-        self.single_observation_space = sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max)
-        self.single_action_space = sp.pursuer_action_space(self.params)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._set_spaces(
+            sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max),
+            sp.pursuer_action_space(self.params),
+        )
         self._until = np.full(self.num_envs, -1.0)
         self._velocity = np.zeros((self.num_envs, 2))
 
