@@ -141,3 +141,22 @@ def test_record_video(tmp_path) -> None:
         done = term or trunc
     e.close()
     assert any(p.suffix == ".mp4" for p in tmp_path.iterdir())
+
+
+def test_render_without_a_render_mode_warns_and_returns_none():
+    import warnings
+
+    import gymnasium as gym
+
+    import pursuit_env
+
+    env = pursuit_env.parallel_env(pursuer_obs="state")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+    single = gym.make("PursuitEvasion/Evader-v0").unwrapped
+    single.reset(seed=0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert single.render() is None
+    assert any("render_mode" in str(w.message) for w in caught)
