@@ -39,15 +39,28 @@ def feedback_wheel_speeds(
 
 
 def feedback_control(
-    x: float, y: float, params: GameParams, dt: float, dispersal_sign: float = 1.0
+    x: float, y: float, params: GameParams, dt: float, dispersal_sign: float = 1.0, boundary_layer: float = 0.0
 ) -> tuple[float, float]:
-    """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers)."""
+    """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers).
+
+    ``boundary_layer`` (rad, default 0: Theorem 1 exactly) is the half-width of a band of bearings about the
+    universal surface (x = 0, |y| >= y_c) that counts as on it, for a law fed *estimated* states: inside it
+    the pursuer drives straight, outside it every rotation stops short of the axis by the band's width.
+    Sliding-mode control's boundary layer (docs/visual.md, "Boundary layer"): without it, an estimate that
+    centres the evader to within its error e puts the true state on either side of the US at random, the
+    optimal evader runs to whichever side that is, and each change of side costs the pursuer a rotation of
+    about 2e; with it the evader stays on one side for a one-off cost of about (dV/dphi) * boundary_layer.
+    """
     sx = -1.0 if x < 0 else 1.0
     sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
     vp, b = params.v_pursuer, params.b
-    if partition.classify_state(x, y, params) != partition.REGION_ROTATE:
-        return sy * vp, sy * vp
     needed = math.atan2(abs(x), abs(y))
+    if boundary_layer > 0.0 and abs(y) >= params.y_c:  # beyond y_c every off-axis state is in R_R
+        if needed <= boundary_layer:
+            return sy * vp, sy * vp
+        needed -= boundary_layer
+    elif partition.classify_state(x, y, params) != partition.REGION_ROTATE:
+        return sy * vp, sy * vp
     turn = needed / dt if needed < params.omega_max * dt else params.omega_max
     nu = sy * (vp - b * turn)
     omega = -sx * sy * turn

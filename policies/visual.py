@@ -63,6 +63,9 @@ OVERLAP_MARGIN_PX = 1.5
 gate) overlap: the nearer disc covers the farther one and biases both centroids, so both are dropped."""
 RENDER_FLOOR_PX = 0.05
 """Centroid error (px) of the noise-free renderer + detector (sub-pixel disc drawing), the filter's floor."""
+DEFAULT_BOUNDARY_LAYER = 0.3
+"""Half-width of the law's boundary layer about the universal surface, in units of ``bearing_std`` (one
+marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader games measured best (docs/visual.md)."""
 
 ESTIMATORS: dict[str, tuple[str, bool]] = {
     "constrained": ("constrained", True),
@@ -247,6 +250,8 @@ class VisualPursuer(PolicyBase):
             (``recommended_third_views``) and a bundle adjustment (``refine_calibration``); a calibration that
             fails raises ``CalibrationError``. Conventional cameras only.
         e_threshold: the transfer-error threshold of Algorithm 1 (rad).
+        boundary_layer: half-width of the law's boundary layer about the universal surface in units of
+            ``bearing_std`` (``feedback_control``; 0 for Theorem 1 exactly on the estimate).
     """
 
     observation_kind = "image"
@@ -264,8 +269,14 @@ class VisualPursuer(PolicyBase):
         filter: FilterConfig | None = FilterConfig(),  # noqa: A002 - the paper's word
         intrinsics: tuple[float, float] | str | None = None,
         e_threshold: float | None = None,
+        boundary_layer: float = DEFAULT_BOUNDARY_LAYER,
     ) -> None:
         self.camera = _make_camera(camera)
+        if isinstance(boundary_layer, bool) or not isinstance(boundary_layer, (int, float)) or not (
+            math.isfinite(boundary_layer) and boundary_layer >= 0
+        ):
+            raise ValueError(f"VisualPursuer: boundary_layer must be a finite number >= 0, got {boundary_layer!r}")
+        self.boundary_layer = float(boundary_layer)
         if estimator not in ESTIMATORS:
             raise ValueError(f"VisualPursuer: estimator must be one of {sorted(ESTIMATORS)}, got {estimator!r}")
         self.estimator_name = estimator
@@ -453,6 +464,7 @@ class VisualPursuer(PolicyBase):
         super().reset(params, rng, dt)
         init_rng, self._law_rng = rng.spawn(2)
         self.initialize(init_rng)
+        self._boundary_layer_rad = self.boundary_layer * self.bearing_std
         self.tracker.reset()
         if self.filter is not None:
             self.filter.reset()
@@ -495,7 +507,9 @@ class VisualPursuer(PolicyBase):
         sign = 1.0
         if q[1] == 0.0:
             sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
-        return np.array(feedback_control(float(q[0]), float(q[1]), self.params, self.dt, sign))
+        return np.array(
+            feedback_control(float(q[0]), float(q[1]), self.params, self.dt, sign, self._boundary_layer_rad)
+        )
 
     def _rotate_towards(self, q: np.ndarray | None) -> np.ndarray:
         """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""

@@ -57,3 +57,18 @@ def test_pure_pursuit_turns_towards_the_evader_and_never_reverses():
     assert nu >= 0 and omega < 0
     with pytest.raises(ValueError, match="gain"):
         PurePursuitPursuer(gain=0.0)
+
+
+def test_boundary_layer_drives_straight_inside_and_falls_short_outside():
+    p, dt, band = GameParams(), 0.01, 1e-3
+    assert feedback_control(0.002, 4.0, p, dt, boundary_layer=band) == (1.0, 1.0)  # 5e-4 rad: on the US
+    assert feedback_control(0.002, -4.0, p, dt, boundary_layer=band) == (-1.0, -1.0)  # behind: backward
+    x, y = 0.012, 4.0  # 3e-3 rad off: rotate by 2e-3 rad only
+    nu, omega = kin.wheel_speeds_to_twist(np.array(feedback_control(x, y, p, dt, boundary_layer=band)), p.b)
+    assert omega * dt == pytest.approx(-(np.arctan2(x, y) - band))
+    assert abs(nu) + p.b * abs(omega) == pytest.approx(p.v_pursuer)
+    # below y_c (Region I and the rotation region around it) the law is Theorem 1's, band or not
+    for q in [(0.2, 1.2), (0.05, 1.5), (1.5, 1.0), (-1.2, -1.5), (0.001, 1.9)]:
+        assert feedback_control(*q, p, dt, boundary_layer=band) == feedback_control(*q, p, dt)
+    # far off the axis it rotates at full rate either way (the band only delays the last step)
+    assert feedback_control(2.0, 2.0, p, dt, boundary_layer=band) == feedback_control(2.0, 2.0, p, dt)

@@ -291,6 +291,38 @@ SEC6 = [
 ]
 
 
+def test_boundary_layer_scales_with_the_bearing_noise_and_is_validated() -> None:
+    vp = VisualPursuer("conventional", aux_frames=AUX)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    assert vp._boundary_layer_rad == pytest.approx(0.3 * 0.5 / vp.camera.fx)
+    quiet = VisualPursuer("conventional", noise=None, boundary_layer=0.0)
+    quiet.reset(PARAMS, np.random.default_rng(0), 0.01)
+    assert quiet._boundary_layer_rad == 0.0
+    for bad in (-0.1, math.nan, True, "wide"):
+        with pytest.raises(ValueError, match="boundary_layer"):
+            VisualPursuer(boundary_layer=bad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("camera", CAMERAS)
+def test_regret_against_the_optimal_evader_is_within_the_discretization_error(camera: str) -> None:
+    """The league's claim (docs/league.md) on four of its starts, the worst ones without the boundary layer."""
+    from pursuit_env.game.value import game_value
+    from scripts.league import league_starts, start_cone
+
+    spec = "visual-conventional" if camera == "conventional" else "visual-omni"
+    starts = league_starts(20, 0, half_angle=start_cone(spec))[4:8]
+    regret = {}
+    for layer in (0.0, 0.3):
+        regret[layer] = []
+        for i, s in enumerate(starts, start=4):
+            ep = simulate(VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), tuple(s), seed=1000 * i)
+            assert ep.captured
+            regret[layer].append(ep.capture_time - float(game_value(*s, PARAMS)))
+    assert max(regret[0.3]) < 2 * 0.01
+    assert np.mean(regret[0.3]) < 0.5 * np.mean(regret[0.0])
+
+
 @pytest.mark.slow
 def test_sec62_conventional_vs_optimal_matches_the_feedback_pursuer() -> None:
     ref = simulate(FeedbackPursuer(), OptimalEvader(), (1.07, 1.97), seed=0)
