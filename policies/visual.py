@@ -22,7 +22,7 @@ from policies.base import PolicyBase
 from policies.pursuers import feedback_control
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, OmnidirectionalCamera, PinholeCamera
 from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, render_markers
-from pursuit_env.game.kinematics import ddr_pose_after, twist_to_wheel_speeds
+from pursuit_env.game.kinematics import ddr_pose_after_floats
 from pursuit_env.params import GameParams
 from pursuit_env.vision.calibration import (
     CalibrationError,
@@ -136,7 +136,8 @@ class EvaderFilter:
 
     The measurement is the trifocal estimate (x, y) in the reduced frame mapped to the odometry frame
     through the pursuer's dead-reckoned pose, with a covariance that is diagonal along / across the line
-    of sight (std ``sigma_r``, ``sigma_t``). Plain floats: a 4-state filter is cheaper than numpy calls.
+    of sight (std ``sigma_r``, ``sigma_t``). Plain floats, in 2x2 blocks (P = [[A, B], [B^T, C]] for
+    position/velocity): a 4-state filter is several times cheaper so than through numpy calls.
     """
 
     def __init__(self, config: FilterConfig) -> None:
@@ -145,57 +146,106 @@ class EvaderFilter:
 
     def reset(self) -> None:
         self.initialized = False
-        self.x = np.zeros(4)
-        self.P = np.eye(4)
+        self._x = [0.0, 0.0, 0.0, 0.0]
+        self._A = (1.0, 0.0, 0.0, 1.0)  # position block, row-major (a11, a12, a21, a22)
+        self._B = (0.0, 0.0, 0.0, 0.0)  # position-velocity block
+        self._C = (1.0, 0.0, 0.0, 1.0)  # velocity block
         self.rejections = 0
 
-    def start(self, p: np.ndarray, pos_cov: np.ndarray, v_std: float) -> None:
-        self.x = np.array([p[0], p[1], 0.0, 0.0])
-        self.P = np.zeros((4, 4))
-        self.P[:2, :2] = pos_cov
-        self.P[2, 2] = self.P[3, 3] = v_std**2
+    def start(self, p: tuple[float, float], pos_cov: tuple[float, float, float, float], v_std: float) -> None:
+        """Start at position ``p`` with covariance ``pos_cov`` (row-major 2x2), velocity 0 +- ``v_std``."""
+        self._x = [float(p[0]), float(p[1]), 0.0, 0.0]
+        self._A = tuple(float(c) for c in pos_cov)
+        self._B = (0.0, 0.0, 0.0, 0.0)
+        self._C = (v_std * v_std, 0.0, 0.0, v_std * v_std)
         self.initialized = True
         self.rejections = 0
 
     def predict(self, dt: float) -> None:
+        """x <- F x, P <- F P F^T + Q for F = [[I, dt I], [0, I]] and white acceleration q."""
         if not self.initialized:
             return
         q = self.config.accel_density
-        F = np.eye(4)
-        F[0, 2] = F[1, 3] = dt
-        self.x = F @ self.x
-        Q1 = np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]]) * q
-        Q = np.zeros((4, 4))
-        Q[np.ix_([0, 2], [0, 2])] = Q1
-        Q[np.ix_([1, 3], [1, 3])] = Q1
-        self.P = F @ self.P @ F.T + Q
+        q11, q12, q22 = q * dt**3 / 3.0, q * dt**2 / 2.0, q * dt
+        x = self._x
+        x[0] += dt * x[2]
+        x[1] += dt * x[3]
+        a11, a12, a21, a22 = self._A
+        b11, b12, b21, b22 = self._B
+        c11, c12, c21, c22 = self._C
+        dt2 = dt * dt
+        self._A = (
+            a11 + dt * (b11 + b11) + dt2 * c11 + q11,
+            a12 + dt * (b12 + b21) + dt2 * c12,
+            a21 + dt * (b21 + b12) + dt2 * c21,
+            a22 + dt * (b22 + b22) + dt2 * c22 + q11,
+        )
+        self._B = (b11 + dt * c11 + q12, b12 + dt * c12, b21 + dt * c21, b22 + dt * c22 + q12)
+        self._C = (c11 + q22, c12, c21, c22 + q22)
 
-    def update(self, z: np.ndarray, R: np.ndarray) -> bool:
-        """Fuse a position measurement z (2,) with covariance R; False if it fell outside the gate."""
-        innov = z - self.x[:2]
-        S = self.P[:2, :2] + R
-        Sinv = np.linalg.inv(S)
-        d2 = float(innov @ Sinv @ innov)
+    def update(self, z: tuple[float, float], R: tuple[float, float, float, float]) -> bool:
+        """Fuse a position measurement z with covariance R (row-major 2x2); False if it fell outside the gate."""
+        x = self._x
+        i0, i1 = z[0] - x[0], z[1] - x[1]
+        a11, a12, a21, a22 = self._A
+        s11, s12, s21, s22 = a11 + R[0], a12 + R[1], a21 + R[2], a22 + R[3]
+        det = s11 * s22 - s12 * s21
+        if not det > 0.0:
+            self.rejections += 1
+            return False
+        n11, n12, n21, n22 = s22 / det, -s12 / det, -s21 / det, s11 / det  # S^-1
+        d2 = i0 * (n11 * i0 + n12 * i1) + i1 * (n21 * i0 + n22 * i1)
         if d2 > self.config.gate**2:
             self.rejections += 1
             return False
-        K = self.P[:, :2] @ Sinv
-        self.x = self.x + K @ innov
-        self.P = self.P - K @ self.P[:2, :]
-        self.P = 0.5 * (self.P + self.P.T)
+        b11, b12, b21, b22 = self._B
+        c11, c12, c21, c22 = self._C
+        # K = P[:, :2] S^-1: position rows A S^-1, velocity rows B^T S^-1
+        k11, k12 = a11 * n11 + a12 * n21, a11 * n12 + a12 * n22
+        k21, k22 = a21 * n11 + a22 * n21, a21 * n12 + a22 * n22
+        k31, k32 = b11 * n11 + b21 * n21, b11 * n12 + b21 * n22
+        k41, k42 = b12 * n11 + b22 * n21, b12 * n12 + b22 * n22
+        x[0] += k11 * i0 + k12 * i1
+        x[1] += k21 * i0 + k22 * i1
+        x[2] += k31 * i0 + k32 * i1
+        x[3] += k41 * i0 + k42 * i1
+        # P <- P - K P[:2, :], symmetrized
+        A11, A12 = a11 - (k11 * a11 + k12 * a21), a12 - (k11 * a12 + k12 * a22)
+        A21, A22 = a21 - (k21 * a11 + k22 * a21), a22 - (k21 * a12 + k22 * a22)
+        B11, B12 = b11 - (k11 * b11 + k12 * b21), b12 - (k11 * b12 + k12 * b22)
+        B21, B22 = b21 - (k21 * b11 + k22 * b21), b22 - (k21 * b12 + k22 * b22)
+        T11, T12 = b11 - (k31 * a11 + k32 * a21), b21 - (k31 * a12 + k32 * a22)  # (B^T - K_v A) rows
+        T21, T22 = b12 - (k41 * a11 + k42 * a21), b22 - (k41 * a12 + k42 * a22)
+        C11, C12 = c11 - (k31 * b11 + k32 * b21), c12 - (k31 * b12 + k32 * b22)
+        C21, C22 = c21 - (k41 * b11 + k42 * b21), c22 - (k41 * b12 + k42 * b22)
+        h = 0.5
+        self._A = (A11, h * (A12 + A21), h * (A12 + A21), A22)
+        self._B = (h * (B11 + T11), h * (B12 + T21), h * (B21 + T12), h * (B22 + T22))
+        self._C = (C11, h * (C12 + C21), h * (C12 + C21), C22)
         self.rejections = 0
         return True
 
     @property
-    def position(self) -> np.ndarray:
-        return self.x[:2].copy()
+    def position(self) -> tuple[float, float]:
+        return self._x[0], self._x[1]
+
+    @property
+    def x(self) -> np.ndarray:
+        """State (p_x, p_y, v_x, v_y)."""
+        return np.array(self._x)
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance (4, 4) of the state."""
+        a, b, c = (np.array(m).reshape(2, 2) for m in (self._A, self._B, self._C))
+        return np.block([[a, b], [b.T, c]])
 
 
-def line_of_sight_covariance(direction: np.ndarray, sigma_r: float, sigma_t: float) -> np.ndarray:
-    """2x2 covariance with std sigma_r along the unit vector ``direction`` and sigma_t across it."""
-    c, s = float(direction[0]), float(direction[1])
-    a, b = sigma_r**2, sigma_t**2
-    return np.array([[a * c * c + b * s * s, (a - b) * c * s], [(a - b) * c * s, a * s * s + b * c * c]])
+def line_of_sight_covariance(c: float, s: float, sigma_r: float, sigma_t: float) -> tuple[float, float, float, float]:
+    """Row-major 2x2 covariance with std sigma_r along the unit vector (c, s) and sigma_t across it."""
+    a, b = sigma_r * sigma_r, sigma_t * sigma_t
+    off = (a - b) * c * s
+    return a * c * c + b * s * s, off, off, a * s * s + b * c * c
 
 
 # --------------------------------------------------------------------------------------------------
@@ -428,10 +478,11 @@ class VisualPursuer(PolicyBase):
         near = distance - self.pattern.scale / math.sqrt(3.0)
         limit = 2.0 * self.marker_radius_px(near) + OVERLAP_MARGIN_PX
         ok = np.isfinite(pixels[:, 0])
-        p = np.where(ok[:, None], pixels, 1e9 * np.arange(1, len(pixels) + 1)[:, None])
-        d2 = np.sum((p[:, None, :] - p[None, :, :]) ** 2, axis=-1)
-        np.fill_diagonal(d2, np.inf)
-        return ok & (np.min(d2, axis=1) >= limit * limit)
+        p = pixels if ok.all() else np.where(ok[:, None], pixels, 1e9 * np.arange(1, len(pixels) + 1)[:, None])
+        d = p[:, None, :] - p[None, :, :]
+        d2 = np.einsum("ijk,ijk->ij", d, d)
+        d2.flat[:: len(p) + 1] = np.inf
+        return ok & (d2.min(axis=1) >= limit * limit)
 
     def initialize(self, rng: np.random.Generator | None) -> None:
         """Algorithm 1, steps 1-5: the auxiliary images I1 (C1, d_e + d_i) and I2 (C2, d_e); with
@@ -444,6 +495,9 @@ class VisualPursuer(PolicyBase):
         v = self.points_1d(pixels_c2)
         self.aux_points = (u, v)
         self.aux_bearings = np.arctan2(np.stack([u[:, 0], v[:, 0]]), np.stack([u[:, 1], v[:, 1]]))
+        self._aux_seen = np.isfinite(self.aux_bearings)
+        self._aux_filled = np.where(self._aux_seen, self.aux_bearings, 0.0)
+        self._aux_counts = self._aux_seen.sum(axis=1)
         self.estimator.initialize(u, v)
 
     def coincides_with_auxiliary_view(self, w: np.ndarray) -> bool:
@@ -451,51 +505,57 @@ class VisualPursuer(PolicyBase):
         or I2 (mean bearing difference below twice the bearing noise). Both estimators' linear steps are
         singular there (for the constrained one, w = v zeroes the cos(phi3) column of Eq. 26's system)."""
         t = np.arctan2(w[:, 0], w[:, 1])
-        with np.errstate(invalid="ignore"):
-            d = np.abs(t[None, :] - self.aux_bearings)
-        ok = np.isfinite(d)
-        n = ok.sum(axis=1)
-        if not np.any(n >= self.estimator.min_points):
+        seen = np.isfinite(t)
+        if seen.all():  # the common case: the per-view masks and counts of initialize
+            ok, n = self._aux_seen, self._aux_counts
+            mean = np.abs(np.where(ok, t - self._aux_filled, 0.0)).sum(axis=1) / np.maximum(n, 1)
+        else:
+            ok = self._aux_seen & seen
+            n = ok.sum(axis=1)
+            mean = np.abs(np.where(ok, t - self._aux_filled, 0.0)).sum(axis=1) / np.maximum(n, 1)
+        enough = n >= self.estimator.min_points
+        if not enough.any():
             return False
-        mean = np.where(n > 0, np.where(ok, d, 0.0).sum(axis=1) / np.maximum(n, 1), np.inf)
-        return bool(np.min(np.where(n >= self.estimator.min_points, mean, np.inf)) < 2.0 * self.bearing_std)
+        return bool(mean[enough].min() < 2.0 * self.bearing_std)
 
     def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
         super().reset(params, rng, dt)
         init_rng, self._law_rng = rng.spawn(2)
         self.initialize(init_rng)
-        self._boundary_layer_rad = self.boundary_layer * self.bearing_std
+        self._sigma_b = self.bearing_std
+        self._boundary_layer_rad = self.boundary_layer * self._sigma_b
         self.tracker.reset()
         if self.filter is not None:
             self.filter.reset()
-        self.pose = np.array([0.0, 0.0, math.pi / 2])  # odometry: the pursuer's own frame
-        self._last_seen: np.ndarray | None = None  # odometry-frame position of the last estimate
+        self.pose = (0.0, 0.0, math.pi / 2)  # odometry: the pursuer's own frame
+        self._last_seen: tuple[float, float] | None = None  # odometry-frame position of the last estimate
         self._log: dict[str, list] = {k: [] for k in ("raw", "state", "status", "n_visible", "E", "u")}
 
     # --- the control loop (Algorithm 1, steps 6-9) ---------------------------------------------------
 
-    def _to_odometry(self, q: np.ndarray) -> np.ndarray:
+    def _to_odometry(self, q: np.ndarray | tuple[float, float]) -> tuple[float, float]:
         xp, yp, th = self.pose
         s, c = math.sin(th), math.cos(th)
-        return np.array([xp + q[0] * s + q[1] * c, yp - q[0] * c + q[1] * s])
+        return xp + q[0] * s + q[1] * c, yp - q[0] * c + q[1] * s
 
-    def _to_reduced(self, p: np.ndarray) -> np.ndarray:
+    def _to_reduced(self, p: tuple[float, float] | np.ndarray) -> tuple[float, float]:
         xp, yp, th = self.pose
         dx, dy = p[0] - xp, p[1] - yp
         s, c = math.sin(th), math.cos(th)
-        return np.array([dx * s - dy * c, dx * c + dy * s])
+        return dx * s - dy * c, dx * c + dy * s
 
-    def _measurement_cov(self, q: np.ndarray) -> np.ndarray:
+    def _measurement_cov(self, q: tuple[float, float]) -> tuple[float, float, float, float]:
+        """Row-major 2x2 odometry-frame covariance of the estimate q (reduced frame): along / across the
+        line of sight, ``FilterConfig``'s stds."""
         cfg = self.filter_config
         r = max(math.hypot(q[0], q[1]), 1e-6)
-        sb = self.bearing_std
+        sb = self._sigma_b
         sigma_r = cfg.range_gain * sb * r * r / self.pattern.scale
         sigma_t = cfg.bearing_gain * sb * r
-        xp, yp, th = self.pose
-        d_odo = (self._to_odometry(q) - np.array([xp, yp])) / r
-        return line_of_sight_covariance(d_odo, sigma_r, sigma_t)
+        s, c = math.sin(self.pose[2]), math.cos(self.pose[2])
+        return line_of_sight_covariance((q[0] * s + q[1] * c) / r, (q[1] * s - q[0] * c) / r, sigma_r, sigma_t)
 
-    def _predicted_state(self) -> np.ndarray | None:
+    def _predicted_state(self) -> tuple[float, float] | None:
         """Reduced state predicted from the filter (or the last sighting) by odometry; None if never seen."""
         if self.filter is not None and self.filter.initialized:
             return self._to_reduced(self.filter.position)
@@ -503,18 +563,18 @@ class VisualPursuer(PolicyBase):
             return self._to_reduced(self._last_seen)
         return None
 
-    def _law(self, q: np.ndarray) -> np.ndarray:
+    def _law(self, q: tuple[float, float]) -> tuple[float, float]:
+        x, y = float(q[0]), float(q[1])
         sign = 1.0
-        if q[1] == 0.0:
+        if y == 0.0:
             sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
-        return np.array(
-            feedback_control(float(q[0]), float(q[1]), self.params, self.dt, sign, self._boundary_layer_rad)
-        )
+        return feedback_control(x, y, self.params, self.dt, sign, self._boundary_layer_rad)
 
-    def _rotate_towards(self, q: np.ndarray | None) -> np.ndarray:
+    def _rotate_towards(self, q: tuple[float, float] | None) -> tuple[float, float]:
         """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""
         side = -1.0 if q is None or q[0] < 0 else 1.0  # x > 0: evader on the right, turn clockwise
-        return twist_to_wheel_speeds(0.0, -side * self.params.omega_max, self.params.b)
+        w = self.params.b * self.params.omega_max  # wheel speed of a full-rate turn (= Vp)
+        return side * w, -side * w
 
     def act(self, observation: np.ndarray) -> np.ndarray:
         image = observation
@@ -532,12 +592,13 @@ class VisualPursuer(PolicyBase):
         w = self.points_1d(pixels)
         visible = np.isfinite(w[:, 0])
         n_visible = int(np.count_nonzero(visible))
-        raw = np.full(2, np.nan)
+        nan2 = (math.nan, math.nan)
+        raw: tuple[float, float] = nan2
         E = math.nan
-        mount = np.array([0.0, self.camera.mount_offset])
-        if n_visible >= self.estimator.min_points and self.coincides_with_auxiliary_view(w):
+        min_points = self.estimator.min_points
+        if n_visible >= min_points and self.coincides_with_auxiliary_view(w):
             status = STATUS_DEGENERATE
-        elif n_visible >= self.estimator.min_points:
+        elif n_visible >= min_points:
             res = self._estimate(pixels, w, visible, n_visible)
             E = res.transfer_error
             if res.ok and res.degenerate:
@@ -549,63 +610,61 @@ class VisualPursuer(PolicyBase):
             else:
                 status = STATUS_FAILED
             if res.ok:
-                raw = res.position + mount
+                raw = (res.x, res.y + self.camera.mount_offset)
         elif n_visible > 0:
             status = STATUS_FEW_MARKERS
         else:
             status = STATUS_OUT_OF_VIEW
 
-        q: np.ndarray | None = None
+        vp = self.params.v_pursuer
+        q: tuple[float, float] | None = None
         if status == STATUS_OK:
             q = raw
+            z = self._to_odometry(raw)
             if self.filter is not None:
-                z = self._to_odometry(raw)
                 R = self._measurement_cov(raw)
                 f = self.filter
                 if not f.initialized or f.rejections >= self.filter_config.max_rejections:
                     f.start(z, R, self.params.v_evader)
-                    q = self._to_reduced(f.position)
-                elif f.update(z, R):
-                    q = self._to_reduced(f.position)
-                else:
+                elif not f.update(z, R):
                     status = STATUS_REJECTED
-                    q = self._to_reduced(f.position)
-            self._last_seen = self._to_odometry(raw)
+                q = self._to_reduced(f.position)
+            self._last_seen = z
 
         if status in (STATUS_OK, STATUS_REJECTED):
             u = self._law(q)
         elif status == STATUS_DEGENERATE:
-            u = np.array([self.params.v_pursuer, self.params.v_pursuer])  # Algorithm 1, step 7
-            q = np.full(2, np.nan)
+            u = (vp, vp)  # Algorithm 1, step 7
+            q = nan2
         elif status == STATUS_FEW_MARKERS:
             t = float(np.mean(self._bearings(pixels[visible])))
             pred = self._predicted_state()
             r = math.hypot(*pred) if pred is not None else 2.0 * self.params.l
-            q = np.array([r * math.sin(t), r * math.cos(t)]) + mount
+            q = (r * math.sin(t), r * math.cos(t) + self.camera.mount_offset)
             u = self._law(q)
         elif status == STATUS_FAILED:
             q = self._predicted_state()
-            u = self._law(q) if q is not None else np.array([self.params.v_pursuer, self.params.v_pursuer])
-            q = q if q is not None else np.full(2, np.nan)
+            u = self._law(q) if q is not None else (vp, vp)
+            q = q if q is not None else nan2
         else:  # out of view
             q = self._predicted_state()
             u = self._rotate_towards(q)
-            q = q if q is not None else np.full(2, np.nan)
-        u = np.clip(np.asarray(u, dtype=float), -self.params.v_pursuer, self.params.v_pursuer)
+            q = q if q is not None else nan2
+        u1, u2 = min(max(float(u[0]), -vp), vp), min(max(float(u[1]), -vp), vp)
 
         log = self._log
         log["raw"].append(raw)
-        log["state"].append(np.asarray(q, dtype=float))
+        log["state"].append(q)
         log["status"].append(status)
         log["n_visible"].append(n_visible)
         log["E"].append(E)
-        log["u"].append(u)
+        log["u"].append((u1, u2))
         # odometry and the filter's prediction to the next frame, from the pursuer's own command
-        nu, omega = 0.5 * (u[0] + u[1]), (u[1] - u[0]) / (2.0 * self.params.b)
-        self.pose = ddr_pose_after(self.pose, nu, omega, self.dt)
+        nu, omega = 0.5 * (u1 + u2), (u2 - u1) / (2.0 * self.params.b)
+        self.pose = ddr_pose_after_floats(*self.pose, nu, omega, self.dt)
         if self.filter is not None:
             self.filter.predict(self.dt)
-        return u
+        return np.array((u1, u2))
 
     def _estimate(self, pixels: np.ndarray, w: np.ndarray, visible: np.ndarray, n_visible: int) -> Any:
         pred = self._predicted_state()

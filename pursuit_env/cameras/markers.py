@@ -124,6 +124,13 @@ class MarkerPattern:
         """Colours as Python int tuples, as cv2 drawing calls want them."""
         return tuple(tuple(int(x) for x in c) for c in self.colors)
 
+    def world_transform(self, xe: float, ye: float, psi_b: float) -> tuple[np.ndarray, np.ndarray]:
+        """(M, t) with ``world_points(xe, ye, psi_b) = body_points @ M + t`` (the evader's rigid motion)."""
+        if not (math.isfinite(xe) and math.isfinite(ye) and math.isfinite(psi_b)):
+            raise ValueError(f"evader pose must be finite, got xe={xe!r}, ye={ye!r}, psi_b={psi_b!r}")
+        c, s = math.cos(psi_b), math.sin(psi_b)
+        return np.array([[s, -c, 0.0], [c, s, 0.0], [0.0, 0.0, 1.0]]), np.array([xe, ye, 0.0])
+
     def world_points(self, xe: float, ye: float, psi_b: float) -> np.ndarray:
         """World positions (N, 3) of the markers for an evader at (xe, ye) with body heading psi_b."""
         if not (math.isfinite(xe) and math.isfinite(ye) and math.isfinite(psi_b)):

@@ -51,11 +51,25 @@ def _as_pixels(pixels: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _as_pose(pursuer_pose: np.ndarray) -> np.ndarray:
-    pose = np.asarray(pursuer_pose, dtype=float)
-    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+def _as_pose(pursuer_pose: np.ndarray) -> tuple[float, float, float]:
+    try:
+        xp, yp, theta = (float(v) for v in pursuer_pose)
+    except (TypeError, ValueError):
+        raise ValueError(f"pursuer_pose must be a finite (xp, yp, theta), got {pursuer_pose!r}") from None
+    if not (math.isfinite(xp) and math.isfinite(yp) and math.isfinite(theta)):
         raise ValueError(f"pursuer_pose must be a finite (xp, yp, theta), got {pursuer_pose!r}")
-    return pose
+    return xp, yp, theta
+
+
+def heading_frame_transform(
+    pursuer_pose: np.ndarray, mount_offset: float, height_above_ground: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(M, t) with ``world_to_heading_frame(P) = P @ M + t``: the rigid map of Eq. 1 lifted to 3D."""
+    xp, yp, theta = _as_pose(pursuer_pose)
+    c, s = math.cos(theta), math.sin(theta)
+    cx, cy = xp + mount_offset * c, yp + mount_offset * s
+    M = np.array([[s, c, 0.0], [-c, s, 0.0], [0.0, 0.0, 1.0]])
+    return M, np.array([cy * c - cx * s, -(cx * c + cy * s), -height_above_ground])
 
 
 def world_to_heading_frame(
@@ -67,11 +81,8 @@ def world_to_heading_frame(
     from the camera centre, which sits `mount_offset` ahead of the pursuer; up = z - height_above_ground.
     """
     P = _as_points(points_world, "points_world")
-    xp, yp, theta = _as_pose(pursuer_pose)
-    c, s = math.cos(theta), math.sin(theta)
-    dx = P[..., 0] - (xp + mount_offset * c)
-    dy = P[..., 1] - (yp + mount_offset * s)
-    return np.stack((dx * s - dy * c, dx * c + dy * s, P[..., 2] - height_above_ground), axis=-1)
+    M, t = heading_frame_transform(pursuer_pose, mount_offset, height_above_ground)
+    return P @ M + t
 
 
 class CameraObservation(NamedTuple):
@@ -93,6 +104,8 @@ class Camera(Protocol):
 
     def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray: ...
 
+    def camera_frame_transform(self, pursuer_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
     def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray: ...
@@ -107,6 +120,9 @@ def observe(camera: Camera, points_world: np.ndarray, pursuer_pose: np.ndarray) 
     P = camera.to_camera_frame(points_world, pursuer_pose)
     pixels, visible = camera.project(P)
     return CameraObservation(pixels, camera.bearing(P), visible)
+
+
+_PINHOLE_AXES = [0, 2, 1]  # heading frame (right, forward, up) -> camera frame (right, up, forward)
 
 
 def _inside_image(u: np.ndarray, v: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -183,21 +199,27 @@ class PinholeCamera:
         """Horizontal half field of view (rad): the smaller angle to the left or right image edge."""
         return math.atan(min(self.u0 + 0.5, self.width - 0.5 - self.u0) / self.fx)
 
+    def camera_frame_transform(self, pursuer_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M, t) with ``to_camera_frame(P, pursuer_pose) = P @ M + t``."""
+        M, t = heading_frame_transform(pursuer_pose, self.mount_offset, self.height_above_ground)
+        return M[:, _PINHOLE_AXES], t[_PINHOLE_AXES]
+
     def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray:
         """World points (..., 3) -> camera frame (X_c right, Y_c up, Z_c forward)."""
-        H = world_to_heading_frame(points_world, pursuer_pose, self.mount_offset, self.height_above_ground)
-        return H[..., [0, 2, 1]]
+        M, t = self.camera_frame_transform(pursuer_pose)
+        return _as_points(points_world, "points_world") @ M + t
 
     def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Camera-frame points (..., 3) -> pixels (..., 2), visibility (Z_c > 0 and inside the image)."""
         P = _as_points(points_cam, "points_cam")
         Z = P[..., 2]
         front = Z > 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.where(front, 1.0 / Z, np.nan)
-        u = self.u0 + self.fx * P[..., 0] * inv
-        v = self.v0 - self.fy * P[..., 1] * inv
-        return np.stack((u, v), axis=-1), front & _inside_image(u, v, self.width, self.height)
+        inv = np.divide(1.0, Z, out=np.full(Z.shape, np.nan), where=front)
+        uv = P[..., :2] * inv[..., None]
+        uv *= (self.fx, -self.fy)
+        uv += (self.u0, self.v0)
+        lo, hi = (-0.5, -0.5), (self.width - 0.5, self.height - 0.5)  # _inside_image's bounds
+        return uv, front & np.all((uv >= lo) & (uv < hi), axis=-1)
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray:
         """Top-view bearing t = atan2(X_c, Z_c) of camera-frame points."""
@@ -286,6 +308,10 @@ class OmnidirectionalCamera:
         """Normalized image radius |m| = cos(e)/(sin(e) + xi) of elevation e (times gamma for pixels)."""
         e = np.asarray(elevation, dtype=float)
         return np.cos(e) / (np.sin(e) + self.xi)
+
+    def camera_frame_transform(self, pursuer_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M, t) with ``to_camera_frame(P, pursuer_pose) = P @ M + t`` (the mirror frame is the heading frame)."""
+        return heading_frame_transform(pursuer_pose, self.mount_offset, self.height_above_ground)
 
     def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray:
         """World points (..., 3) -> mirror frame (x_m right, y_m forward, z_m up)."""

@@ -96,8 +96,10 @@ def render_markers(
         img = out
     if len(evader_position) != 2:
         raise ValueError(f"evader_position must be (xe, ye), got {evader_position!r}")
-    Pw = pattern.world_points(float(evader_position[0]), float(evader_position[1]), float(evader_heading))
-    Pc = camera.to_camera_frame(Pw, pursuer_pose)
+    # body -> world -> camera as one rigid map: Pc = B @ (Me Mc) + (te Mc + tc)
+    Me, te = pattern.world_transform(float(evader_position[0]), float(evader_position[1]), float(evader_heading))
+    Mc, tc = camera.camera_frame_transform(pursuer_pose)
+    Pc = pattern.body_points @ (Me @ Mc) + (te @ Mc + tc)
     pixels, visible = camera.project(Pc)
     radii = marker_radii_px(camera, pattern, Pc)
 
@@ -105,7 +107,7 @@ def render_markers(
     if noise is not None and not noise.is_null:
         if rng is None:
             raise ValueError("render_markers needs an rng when noise is given")
-        n = len(Pw)
+        n = len(Pc)
         if noise.pixel_std > 0:
             pixels = pixels + rng.normal(0.0, noise.pixel_std, (n, 2))
         if noise.drop_probability > 0:

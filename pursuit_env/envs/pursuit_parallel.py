@@ -80,12 +80,7 @@ def zoh_step(
         if math.isfinite(tc):
             step = tc
             captured = True
-    # kin.ddr_pose_after on floats: chord nu*t*sinc(omega*t/2) along theta + omega*t/2.
-    half = 0.5 * omega * step
-    y = math.pi * (half / math.pi)
-    chord = nu * step * (math.sin(y) / y if y != 0.0 else 1.0)
-    mid = th + half
-    new_pose = (xp + chord * math.cos(mid), yp + chord * math.sin(mid), th + 2.0 * half)
+    new_pose = kin.ddr_pose_after_floats(xp, yp, th, nu, omega, step)
     return new_pose, (xe + vx * step, ye + vy * step), (vx, vy), step, captured
 
 

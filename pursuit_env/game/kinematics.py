@@ -6,6 +6,8 @@ All functions are vectorized over leading axes. Frames follow docs/conventions.m
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pursuit_env.params import GameParams
@@ -107,6 +109,17 @@ def ddr_pose_after(pursuer_pose: ArrayLike, nu: ArrayLike, omega: ArrayLike, t: 
         [pose[..., 0] + chord * np.cos(mid), pose[..., 1] + chord * np.sin(mid), pose[..., 2] + 2.0 * half],
         axis=-1,
     )
+
+
+def ddr_pose_after_floats(
+    xp: float, yp: float, theta: float, nu: float, omega: float, t: float
+) -> tuple[float, float, float]:
+    """``ddr_pose_after`` for one pose on plain floats (the per-step paths), the same arithmetic."""
+    half = 0.5 * omega * t
+    y = math.pi * (half / math.pi)  # np.sinc's argument, for the same rounding
+    chord = nu * t * (math.sin(y) / y if y != 0.0 else 1.0)
+    mid = theta + half
+    return xp + chord * math.cos(mid), yp + chord * math.sin(mid), theta + 2.0 * half
 
 
 def evader_position_after(evader_position: ArrayLike, velocity_world: ArrayLike, t: ArrayLike) -> np.ndarray:

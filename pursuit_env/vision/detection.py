@@ -127,8 +127,7 @@ def _detect_region(
     if keep.size == 0:
         return np.full((K, 2), np.nan), np.zeros(K)
     label = label[keep]
-    v = hsv[keep, 2]
-    w = v.astype(np.float64)
+    w = hsv[keep, 2].astype(np.float64)
     x = xy[keep, 0] + float(x0)
     y = xy[keep, 1] + float(y0)
     # Seed: mean position of each marker's brightest pixels (the disc's core), which blends never reach.
@@ -142,16 +141,17 @@ def _detect_region(
     sy = np.bincount(lc, y[core], K) / n_core
     # Effective radius sqrt(W/(pi*peak)): r for a flat disc, sqrt(2)*sigma for a Gaussian blob.
     peak[peak == 0] = 1.0
-    gate = np.minimum(
-        _GATE_FACTOR * np.sqrt(np.bincount(label, w, K) / (np.pi * peak)) + 1.5, detector.gate_radius
-    )
-    near = np.flatnonzero((x - sx[label]) ** 2 + (y - sy[label]) ** 2 <= gate[label] ** 2)
-    label, w = label[near], w[near]
     W = np.bincount(label, w, K)
-    found = np.greater_equal(W, detector.min_weight)
-    W1 = np.where(found, W, 1.0)
-    out = np.column_stack((np.bincount(label, w * x[near], K) / W1, np.bincount(label, w * y[near], K) / W1))
-    out[~found] = np.nan
+    gate = np.minimum(_GATE_FACTOR * np.sqrt(W / (np.pi * peak)) + 1.5, detector.gate_radius)
+    near = (x - sx[label]) ** 2 + (y - sy[label]) ** 2 <= gate[label] ** 2
+    if not near.all():  # stray pixels of some marker's hue: drop them (the common case keeps all)
+        label, w, x, y = label[near], w[near], x[near], y[near]
+        W = np.bincount(label, w, K)
+    found = W >= detector.min_weight
+    W1 = np.where(found, W, np.nan)  # NaN centroids for markers not found
+    out = np.empty((K, 2))
+    out[:, 0] = np.bincount(label, w * x, K) / W1
+    out[:, 1] = np.bincount(label, w * y, K) / W1
     return out, np.where(found, W, 0.0)
 
 
@@ -239,6 +239,7 @@ class MarkerTracker:
         self._velocity = np.zeros((K, 2))  # displacement per frame between the last two detections
         self._age = np.full(K, np.iinfo(np.int64).max // 2)  # frames since last detection (0: previous)
         self._since_full = 0
+        self._all_fresh = False  # every marker found in the previous frame (age 0 for all)
         self.n_frames = 0
         self.n_full_searches = 0
 
@@ -248,17 +249,21 @@ class MarkerTracker:
         return self._last.copy()
 
     def _window(self, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
-        live = self._age <= self.max_coast
-        if not live.any():
-            return None
-        steps = self._age[live] + 1
-        pred = self._last[live] + self._velocity[live] * steps[:, None]
-        grow = (self.search_radius * steps + self.detector.gate_radius)[:, None]
-        lo = np.min(pred - grow, axis=0)
-        hi = np.max(pred + grow, axis=0)
+        if self._all_fresh:  # every marker seen in the previous frame (the common case): one step ahead
+            pred = self._last + self._velocity
+            grow = self.search_radius + self.detector.gate_radius
+            (lx, ly), (hx, hy) = (pred.min(axis=0) - grow).tolist(), (pred.max(axis=0) + grow).tolist()
+        else:
+            live = self._age <= self.max_coast
+            if not live.any():
+                return None
+            steps = self._age[live] + 1
+            pred = self._last[live] + self._velocity[live] * steps[:, None]
+            grow = (self.search_radius * steps + self.detector.gate_radius)[:, None]
+            (lx, ly), (hx, hy) = np.min(pred - grow, axis=0).tolist(), np.max(pred + grow, axis=0).tolist()
         H, W = shape[:2]
-        x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-        x1, y1 = min(int(math.ceil(hi[0])) + 1, W), min(int(math.ceil(hi[1])) + 1, H)
+        x0, y0 = max(int(lx), 0), max(int(ly), 0)
+        x1, y1 = min(math.ceil(hx) + 1, W), min(math.ceil(hy) + 1, H)
         if x1 <= x0 or y1 <= y0:
             return None
         return x0, y0, x1, y1
@@ -276,6 +281,12 @@ class MarkerTracker:
                 np.any(missing & (self._age == 0)) or self._since_full >= self.redetect_interval
             ):
                 full = True
+            elif self._all_fresh and not missing.any():  # all seen again: plain bookkeeping
+                self._velocity = pos - self._last
+                self._last = pos.copy()
+                self._since_full += 1
+                self.n_frames += 1
+                return pos
         if full:
             pos = _full_search(image, det)
             self._since_full = 0
@@ -289,6 +300,7 @@ class MarkerTracker:
         self._last[found] = pos[found]
         self._age[found] = 0
         self._age[~found] += 1
+        self._all_fresh = bool(found.all())
         self.n_frames += 1
         return pos
 

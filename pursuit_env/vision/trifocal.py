@@ -429,17 +429,19 @@ def _constrained_normal(
 
 def _pose_from_normal(N: NDArray[np.float64]) -> Pose:
     """min |A a| with ``a1^2 + a2^2 = 1`` (alpha = 1 fixes the scale, the calibrated constraint):
-    eliminate (a3, a4) = -K (a1, a2), then the smallest eigenvector of a 2x2 matrix (closed form)."""
-    (g11, g12), (g21, g22) = N[2:, 2:].tolist()
+    eliminate (a3, a4) = -K (a1, a2), then the smallest eigenvector of a 2x2 matrix (closed form).
+    Plain floats: the 2x2 algebra costs less than the numpy calls it would take."""
+    (n00, n01, n02, n03), (n10, n11, n12, n13), (n20, n21, g11, g12), (n30, n31, g21, g22) = N.tolist()
     det = g11 * g22 - g12 * g21
     if not abs(det) > 1e-300:
         raise np.linalg.LinAlgError("singular constrained system (markers on the C1-C2 axis?)")
-    K = np.array([[g22, -g12], [-g21, g11]]) @ N[2:, :2] / det
-    M = N[:2, :2] - N[:2, 2:] @ K
-    theta = 0.5 * math.atan2(2.0 * M[0, 1], M[0, 0] - M[1, 1])  # largest eigenvector (cos, sin)
-    q = np.array([-math.sin(theta), math.cos(theta)])  # smallest one: (sin phi3, cos phi3)
-    t = -K @ q
-    return Pose(math.atan2(q[0], q[1]), float(t[0]), float(t[1]))
+    k11, k12 = (g22 * n20 - g12 * n30) / det, (g22 * n21 - g12 * n31) / det  # K = N[2:, 2:]^-1 N[2:, :2]
+    k21, k22 = (g11 * n30 - g21 * n20) / det, (g11 * n31 - g21 * n21) / det
+    m11, m12 = n00 - (n02 * k11 + n03 * k21), n01 - (n02 * k12 + n03 * k22)
+    m22 = n11 - (n12 * k12 + n13 * k22)
+    theta = 0.5 * math.atan2(2.0 * m12, m11 - m22)  # largest eigenvector (cos, sin)
+    q0, q1 = -math.sin(theta), math.cos(theta)  # smallest one: (sin phi3, cos phi3)
+    return Pose(math.atan2(q0, q1), -(k11 * q0 + k12 * q1), -(k21 * q0 + k22 * q1))
 
 
 def _solve3(A: NDArray, b: NDArray) -> tuple[float, float, float]:
@@ -548,6 +550,27 @@ class _Core:
         self.X12 = np.where(self.has_depth[:, None], X, 0.0)
         du, dv = self.dirs12
         self.PQS = np.stack([du[:, 0] * dv[:, 0], du[:, 0] * dv[:, 1], du[:, 1] * dv[:, 0]])
+        # Eq. 26's system A = w0 M0 + w1 M1 row by row (see _constrained_normal), for the per-frame fast path
+        P, Q, S = self.PQS
+        D, z = S - Q, np.zeros_like(S)
+        self.M0 = np.stack([d_i * P, -d_i * Q, z, -D], axis=1)
+        self.M1 = np.stack([d_i * Q, d_i * P, D, z], axis=1)
+        self.X12_list = [(float(a), float(b), bool(ok)) for (a, b), ok in zip(self.X12, self.has_depth, strict=True)]
+
+    def linear_constrained(self, w0: NDArray, w1: NDArray, sel: NDArray | slice) -> Pose:
+        """``linear(w, sel, "constrained")`` for unit rays (w0, w1) of the markers ``sel``, in fewer numpy
+        calls (the per-frame path of the default estimator): the same normal matrix and twin test."""
+        A = w0[:, None] * self.M0[sel] + w1[:, None] * self.M1[sel]
+        pose = _pose_from_normal(A.T @ A)
+        c, s = math.cos(pose.phi3), math.sin(pose.phi3)
+        tx, ty = pose.tx3, pose.ty3
+        X = self.X12_list if isinstance(sel, slice) else [self.X12_list[i] for i in np.flatnonzero(sel).tolist()]
+        side = 0.0
+        for (x0, x1, ok), a, b in zip(X, w0.tolist(), w1.tolist(), strict=True):
+            if ok:
+                px, py = c * x0 + s * x1 + tx, -s * x0 + c * x1 + ty
+                side += (px * a + py * b) / math.hypot(px, py)
+        return pose.twin() if side < 0.0 else pose
 
     def linear(self, w: NDArray, sel: NDArray | slice, method: str) -> tuple[Pose, NDArray | None]:
         """Linear pose of C3 (twin resolved) from unit rays w (m, 2) of the markers ``sel``; the SVD
@@ -735,6 +758,9 @@ class TrifocalEstimator:
         self.report_transfer_error = bool(report_transfer_error)
         self.min_points = MIN_POINTS_SVD if method == "svd" else MIN_POINTS_CONSTRAINED
         self._n: int | None = None
+        # the default per-frame case (Eq. 26 linear estimate, no E): a path with fewer numpy calls
+        linear = method == "constrained" and not (self.refine and iterations > 0)
+        self._fast = linear and not self.report_transfer_error
 
     @property
     def initialized(self) -> bool:
@@ -760,7 +786,34 @@ class TrifocalEstimator:
             )
         self._core = _Core(u[usable], v[usable], self.d_i)
         self._usable = usable
+        self._all_usable = bool(usable.all())
         self._n = u.shape[0]
+
+    def _estimate_constrained_linear(self, w: NDArray) -> EstimateResult:
+        """``estimate`` for the constrained estimator without refinement or E (the same result)."""
+        if not self._all_usable:
+            w = w[self._usable]
+        w0, w1 = w[:, 0], w[:, 1]
+        with np.errstate(invalid="ignore", over="ignore"):
+            g3 = w0 * w0 + w1 * w1
+            valid = np.isfinite(g3) & (g3 > 0)
+        m = int(np.count_nonzero(valid))
+        if m < self.min_points:
+            return _failed(m, f"{m} markers visible, the {self.method} estimator needs {self.min_points}")
+        sel: NDArray | slice = slice(None)
+        if m < valid.size:
+            sel = valid
+            w0, w1, g3 = w0[valid], w1[valid], g3[valid]
+        n = np.sqrt(g3)
+        try:
+            with np.errstate(all="ignore"):
+                pose = self._core.linear_constrained(w0 / n, w1 / n, sel)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            return _failed(m, f"estimation failed: {exc}")
+        x, y = pose.evader_position(self.d_e)
+        if not all(math.isfinite(a) for a in (x, y, pose.phi3, pose.tx3, pose.ty3)):
+            return _failed(m, "non-finite estimate")
+        return EstimateResult(x, y, _wrap(pose.phi3), pose.tx3, pose.ty3, math.nan, m, True, "", False)
 
     def estimate(self, w_points: ArrayLike) -> EstimateResult:
         """Evader position from the current view's 1D points (n, 2), NaN rows for markers not seen.
@@ -774,6 +827,8 @@ class TrifocalEstimator:
             raise ValueError(
                 f"w_points must have shape {(self._n, 2)} like the auxiliary views, got {w.shape}"
             )
+        if self._fast:
+            return self._estimate_constrained_linear(w)
         w = w[self._usable]
         with np.errstate(invalid="ignore"):
             valid = np.isfinite(w[:, 0]) & np.isfinite(w[:, 1]) & (w[:, 0] ** 2 + w[:, 1] ** 2 > 0)

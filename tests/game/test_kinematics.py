@@ -93,3 +93,12 @@ def test_capture_time_is_the_exact_crossing_not_a_multiple_of_dt():
         1.0,
     )
     assert ts[0] == pytest.approx(0.2, abs=1e-12) and np.isnan(ts[1]) and np.isnan(ts[2])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-5, 5), st.floats(-5, 5), st.floats(-4, 4), st.floats(-1, 1), st.floats(-1, 1), st.floats(0, 0.1)
+)
+def test_float_pose_step_is_the_vectorized_one(xp, yp, th, nu, omega, t):
+    ref = kin.ddr_pose_after(np.array([xp, yp, th]), nu, omega, t)
+    assert np.array_equal(np.array(kin.ddr_pose_after_floats(xp, yp, th, nu, omega, t)), ref)

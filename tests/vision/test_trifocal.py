@@ -204,6 +204,32 @@ def test_estimator_exact_noise_free_and_never_the_twin(omni: bool, method: str, 
         assert res.n_points == len(X)
 
 
+@pytest.mark.parametrize("omni", [True, False], ids=["omni", "conventional"])
+def test_fast_linear_path_equals_the_general_one_with_noise_and_missing_points(omni: bool) -> None:
+    """The default per-frame path (constrained, linear, no E) against the general code, which also computes E."""
+    rng = np.random.default_rng(17)
+    fast = TrifocalEstimator(D_E, D_I, method="constrained", refine=False, report_transfer_error=False)
+    general = TrifocalEstimator(D_E, D_I, method="constrained", refine=False)
+    assert fast._fast and not general._fast
+    for k in range(40):
+        X = random_pattern(rng, n=9, size=0.5)
+        u, v, w = views(X, random_c3(rng, omni), omni)
+        w = w + rng.normal(0.0, 2e-3, w.shape)
+        if k % 3 == 0:
+            u = u.copy()
+            u[int(rng.integers(9))] = np.nan  # a marker unusable from the auxiliary views
+        if k % 2 == 0:
+            w[rng.choice(9, 2, replace=False)] = np.nan  # markers missing in this frame
+        fast.initialize(u, v)
+        general.initialize(u, v)
+        a, b = fast.estimate(w), general.estimate(w)
+        assert a.ok and b.ok and a.n_points == b.n_points
+        np.testing.assert_allclose([a.x, a.y, a.phi3, a.tx3, a.ty3], [b.x, b.y, b.phi3, b.tx3, b.ty3], atol=1e-10)
+        assert math.isnan(a.transfer_error)
+    w[:5] = np.nan
+    assert not fast.estimate(w).ok and "markers visible" in fast.estimate(w).reason
+
+
 def test_constrained_function_exact_and_missing_points_dropped() -> None:
     rng = np.random.default_rng(8)
     X = random_pattern(rng, n=10)
