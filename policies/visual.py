@@ -137,7 +137,7 @@ class EvaderFilter:
     The measurement is the trifocal estimate (x, y) in the reduced frame mapped to the odometry frame
     through the pursuer's dead-reckoned pose, with a covariance that is diagonal along / across the line
     of sight (std ``sigma_r``, ``sigma_t``). Plain floats, in 2x2 blocks (P = [[A, B], [B^T, C]] for
-    position/velocity): a 4-state filter is several times cheaper so than through numpy calls.
+    position/velocity): for a 4-state filter that is several times cheaper than numpy calls.
     """
 
     def __init__(self, config: FilterConfig) -> None:

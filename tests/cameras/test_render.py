@@ -215,3 +215,17 @@ def test_bad_evader_raises():
         render_markers(PinholeCamera(), MarkerPattern(), np.zeros(3), (1.0, 2.0, 3.0), 0.0)
     with pytest.raises(ValueError, match="pursuer_pose"):
         render_markers(PinholeCamera(), MarkerPattern(), np.zeros(4), (1.0, 2.0), 0.0)
+
+
+@pytest.mark.parametrize("cam", CAMERAS, ids=lambda c: type(c).__name__)
+def test_renderers_one_rigid_map_is_the_two_step_transform(cam):
+    """render_markers composes the evader's motion and the camera's as one map: the same camera-frame points."""
+    rng = np.random.default_rng(3)
+    pattern = MarkerPattern()
+    for _ in range(20):
+        pose, evader, psi = _scene(cam, rng)
+        Me, te = pattern.world_transform(*evader, psi)
+        Mc, tc = cam.camera_frame_transform(pose)
+        np.testing.assert_allclose(pattern.body_points @ Me + te, pattern.world_points(*evader, psi), atol=1e-12)
+        two_step = cam.to_camera_frame(pattern.world_points(*evader, psi), pose)
+        np.testing.assert_allclose(pattern.body_points @ (Me @ Mc) + (te @ Mc + tc), two_step, atol=1e-12)
