@@ -21,7 +21,7 @@ import numpy as np
 from policies.base import PolicyBase
 from policies.pursuers import feedback_control
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, OmnidirectionalCamera, PinholeCamera
-from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, render_markers
+from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, FrameBuffer, render_markers
 from pursuit_env.game.kinematics import ddr_pose_after_floats
 from pursuit_env.params import GameParams
 from pursuit_env.vision.calibration import (
@@ -418,8 +418,11 @@ class VisualPursuer(PolicyBase):
         frames = self.aux_frames if noisy else 1
         acc = np.zeros((self.detector.n_markers, 2))
         seen = np.zeros(self.detector.n_markers)
+        buffer = FrameBuffer(self.camera)  # the same images as sensor.render, drawn into one frame
+        sensor = self.sensor
         for _ in range(frames):
-            px = detect_markers(self.sensor.render(pose, np.zeros(2), math.pi / 2, rng), self.detector)
+            image = buffer.render(sensor.pattern, pose, np.zeros(2), math.pi / 2, noise=sensor.noise, rng=rng)
+            px = detect_markers(image, self.detector)
             ok = np.isfinite(px[:, 0])
             acc[ok] += px[ok]
             seen += ok

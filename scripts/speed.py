@@ -182,13 +182,24 @@ def vmas_rate(n: int, budget: float) -> float | None:
     )
 
 
-def visual_rate(camera: str, budget: float, with_render: bool) -> float | None:
+VISUAL_STAGES = {
+    None: "detect + identify + estimate + law",
+    "fresh": "render (fresh image) + detect + identify + estimate + law",
+    "buffer": "render (frame buffer) + detect + identify + estimate + law",
+}
+"""The visual pipeline's measured stages: without rendering, rendering a fresh image per frame, or into one."""
+
+
+def visual_rate(camera: str, budget: float, render: str | None) -> float | None:
     """Frames per second of the visual pursuer's act(image) (detect + identify + estimate + law), optionally
-    with the rendering of each frame."""
+    with the rendering of each frame: ``render="fresh"`` (a new image per frame, as the envs return) or
+    ``"buffer"`` (a ``FrameBuffer``: one image drawn into again and again, as a camera's frame buffer)."""
     try:
         from policies.visual import VisualPursuer
     except ImportError:
         return None
+    from pursuit_env.cameras.render import FrameBuffer
+
     pursuer = VisualPursuer(camera=camera)
     params = GameParams()
     pursuer.reset(params, np.random.default_rng(0), 0.01)
@@ -197,13 +208,20 @@ def visual_rate(camera: str, budget: float, with_render: bool) -> float | None:
     poses = [np.array([0.0, 0.0, np.pi / 2 - 0.002 * k]) for k in range(200)]
     evader = [np.array([1.2 + 0.003 * k, 2.2 + 0.002 * k]) for k in range(200)]
     images = [pursuer.sensor.render(poses[k], evader[k], -2.0, rng) for k in range(200)]
+    frames = FrameBuffer(pursuer.camera)
+    sensor = pursuer.sensor
     k = [0]
+
+    def frame(i: int) -> np.ndarray:
+        if render == "fresh":
+            return sensor.render(poses[i], evader[i], -2.0, rng)
+        if render == "buffer":
+            return frames.render(sensor.pattern, poses[i], evader[i], -2.0, noise=sensor.noise, rng=rng)
+        return images[i]
 
     def run() -> int:
         for _ in range(100):
-            i = k[0] % 200
-            img = pursuer.sensor.render(poses[i], evader[i], -2.0, rng) if with_render else images[i]
-            pursuer.act(img)
+            pursuer.act(frame(k[0] % 200))
             k[0] += 1
         return 100
 
@@ -341,12 +359,11 @@ def run(quick: bool) -> dict:
 
     print("Visual pipeline (frames/s, 640x480)", flush=True)
     for cam in ("conventional", "omnidirectional"):
-        for with_render in (False, True):
-            fps = visual_rate(cam, b, with_render)
+        for render, what in VISUAL_STAGES.items():
+            fps = visual_rate(cam, b, render)
             if fps is None:
                 print("  policies.visual not importable: skipped", flush=True)
                 break
-            what = ("render + " if with_render else "") + "detect + identify + estimate + law"
             row(
                 f"visual pipeline ({cam}): {what}",
                 fps,

@@ -86,14 +86,67 @@ def render_markers(
     if out is None:
         img = np.zeros((H, W, 3), np.uint8)
     else:
-        if not isinstance(out, np.ndarray) or out.shape != (H, W, 3) or out.dtype != np.uint8:
-            raise ValueError(
-                f"out must be a uint8 array of shape {(H, W, 3)}, got {getattr(out, 'shape', out)}"
-            )
-        if not out.flags.c_contiguous:
-            raise ValueError("out must be C-contiguous")
+        _check_frame(out, H, W)
         out.fill(BACKGROUND)
         img = out
+    _draw_markers(img, camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng)
+    return img
+
+
+def _check_frame(out: np.ndarray, H: int, W: int) -> None:
+    if not isinstance(out, np.ndarray) or out.shape != (H, W, 3) or out.dtype != np.uint8:
+        raise ValueError(f"out must be a uint8 array of shape {(H, W, 3)}, got {getattr(out, 'shape', out)}")
+    if not out.flags.c_contiguous:
+        raise ValueError("out must be C-contiguous")
+
+
+class FrameBuffer:
+    """A camera's frame buffer: one image rendered into again and again, as a video stream is captured.
+
+    ``render`` clears only the box the previous frame drew (everywhere else the image is still background),
+    then draws the new frame: the same pixels as ``render_markers`` on a fresh image, without writing
+    the whole 640x480x3 frame every time. The returned array *is* the buffer, overwritten by the next call
+    (copy it to keep it); for the pursuer's control loop, which reads each frame once.
+    """
+
+    def __init__(self, camera: Camera) -> None:
+        self.camera = camera
+        self.image = np.full((camera.height, camera.width, 3), BACKGROUND, np.uint8)
+        self._box: tuple[int, int, int, int] | None = None
+
+    def render(
+        self,
+        pattern: MarkerPattern,
+        pursuer_pose: np.ndarray,
+        evader_position: np.ndarray,
+        evader_heading: float,
+        *,
+        noise: ImageNoise | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """``render_markers`` into the buffer; returns the buffer."""
+        if self._box is not None:
+            x0, y0, x1, y1 = self._box
+            self.image[y0:y1, x0:x1] = BACKGROUND
+            self._box = None
+        self._box = _draw_markers(
+            self.image, self.camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng
+        )
+        return self.image
+
+
+def _draw_markers(
+    img: np.ndarray,
+    camera: Camera,
+    pattern: MarkerPattern,
+    pursuer_pose: np.ndarray,
+    evader_position: np.ndarray,
+    evader_heading: float,
+    noise: ImageNoise | None,
+    rng: np.random.Generator | None,
+) -> tuple[int, int, int, int] | None:
+    """Draw the markers on a background image; the pixel box (x0, y0, x1, y1) it may have touched, or None."""
+    H, W = camera.height, camera.width
     if len(evader_position) != 2:
         raise ValueError(f"evader_position must be (xe, ye), got {evader_position!r}")
     # body -> world -> camera as one rigid map: Pc = B @ (Me Mc) + (te Mc + tc)
@@ -116,7 +169,7 @@ def render_markers(
 
     idx = np.flatnonzero(visible)
     if idx.size == 0:
-        return img
+        return None
     dist2 = np.einsum("ij,ij->i", Pc[idx], Pc[idx])
     order = idx[np.argsort(-dist2, kind="stable")]  # farthest first: nearer markers cover farther ones
     centres = np.rint(np.clip(pixels[order], -_COORD_LIMIT, _COORD_LIMIT) * _ONE).astype(np.int64).tolist()
@@ -125,13 +178,14 @@ def render_markers(
     for k, (cu, cv), r in zip(order.tolist(), centres, rads, strict=True):
         cv2.circle(img, (cu, cv), r, colors[k], -1, cv2.LINE_AA, _SHIFT)
 
+    # every disc (anti-aliased rim included) and its blur lie within pad of its centre
+    pad = MAX_RADIUS_PX + 2.0 + math.ceil(3.0 * blur)
+    (lx, ly), (hx, hy) = pixels[order].min(axis=0).tolist(), pixels[order].max(axis=0).tolist()
+    x0, y0 = min(max(int(lx - pad), 0), W), min(max(int(ly - pad), 0), H)
+    x1, y1 = max(min(int(math.ceil(hx + pad)) + 1, W), 0), max(min(int(math.ceil(hy + pad)) + 1, H), 0)
+    if x1 <= x0 or y1 <= y0:
+        return None
     if blur > 0:
-        pad = MAX_RADIUS_PX + 2.0 + math.ceil(3.0 * blur)
-        lo = np.min(pixels[order], axis=0) - pad
-        hi = np.max(pixels[order], axis=0) + pad
-        x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-        x1, y1 = min(int(math.ceil(hi[0])) + 1, W), min(int(math.ceil(hi[1])) + 1, H)
-        if x1 > x0 and y1 > y0:
-            roi = img[y0:y1, x0:x1]
-            roi[...] = cv2.GaussianBlur(roi, (0, 0), blur)
-    return img
+        roi = img[y0:y1, x0:x1]
+        roi[...] = cv2.GaussianBlur(roi, (0, 0), blur)
+    return x0, y0, x1, y1

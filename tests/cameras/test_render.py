@@ -229,3 +229,22 @@ def test_renderers_one_rigid_map_is_the_two_step_transform(cam):
         np.testing.assert_allclose(pattern.body_points @ Me + te, pattern.world_points(*evader, psi), atol=1e-12)
         two_step = cam.to_camera_frame(pattern.world_points(*evader, psi), pose)
         np.testing.assert_allclose(pattern.body_points @ (Me @ Mc) + (te @ Mc + tc), two_step, atol=1e-12)
+
+
+@pytest.mark.parametrize("cam", CAMERAS, ids=lambda c: type(c).__name__)
+@pytest.mark.parametrize("noise", [None, ImageNoise(0.5), ImageNoise(2.0, blur_sigma=1.5, drop_probability=0.2)])
+def test_frame_buffer_gives_the_fresh_images_pixel_for_pixel(cam, noise):
+    from pursuit_env.cameras.render import FrameBuffer
+
+    rng = np.random.default_rng(12)
+    pattern = MarkerPattern()
+    fb = FrameBuffer(cam)
+    for k in range(40):
+        pose, evader, psi = _scene(cam, rng, r_max=6.0)
+        if k % 7 == 3:  # now and then nothing in view
+            pose[2] += np.pi
+        seed = int(rng.integers(1 << 30))
+        ref = render_markers(cam, pattern, pose, evader, psi, noise=noise, rng=np.random.default_rng(seed))
+        img = fb.render(pattern, pose, evader, psi, noise=noise, rng=np.random.default_rng(seed))
+        assert img is fb.image
+        np.testing.assert_array_equal(img, ref)
