@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     print("| camera | estimator | stage | frames/s |\n|---|---|---|---:|")
     for camera in ("conventional", "omnidirectional"):
-        for estimator in ("constrained", "svd"):
+        for estimator in ("constrained-linear", "constrained", "svd"):
             for stage, fps in bench(camera, estimator, args.frames, args.repeat).items():
                 print(f"| {camera} | {estimator} | {stage} | {fps:,.0f} |")
     return 0

@@ -46,15 +46,25 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}, numpy {np.__version__}"
 
 
-def timed(fn: Callable[[], int], budget: float) -> float:
-    """Run ``fn`` (one chunk of work returning how many units it did) until ``budget`` seconds pass; units/s."""
+TIMING_WINDOWS = 5
+"""A figure is the best of this many windows of budget / TIMING_WINDOWS seconds (peers alike): on a shared
+machine a neighbour's burst slows a window down, never speeds one up, so the best window is the stable one."""
+
+
+def timed(fn: Callable[[], int], budget: float, windows: int = TIMING_WINDOWS) -> float:
+    """Run ``fn`` (one chunk of work returning how many units it did) for ``budget`` seconds after a warm-up,
+    in ``windows`` windows; the best window's units/s."""
     fn()  # warm-up
-    done, t0 = 0, time.perf_counter()
-    while True:
-        done += fn()
-        elapsed = time.perf_counter() - t0
-        if elapsed >= budget:
-            return done / elapsed
+    best, window = 0.0, budget / windows
+    for _ in range(windows):
+        done, t0 = 0, time.perf_counter()
+        while True:
+            done += fn()
+            elapsed = time.perf_counter() - t0
+            if elapsed >= window:
+                break
+        best = max(best, done / elapsed)
+    return best
 
 
 def parallel_rate(make_env: Callable[[], object], budget: float, render: bool = False, chunk: int = 200) -> float:
@@ -413,7 +423,9 @@ def run(quick: bool) -> dict:
 
 def markdown(result: dict) -> str:
     lines = [
-        f"Machine: {result['machine']}; each figure measured for {result['budget_s']:g} s after a warm-up, one thread.",
+        f"Machine: {result['machine']}; one thread; each figure is the best of {TIMING_WINDOWS} windows of "
+        f"{result['budget_s'] / TIMING_WINDOWS:g} s after a warm-up, its peer's measured the same way in the same run "
+        "(the machine is shared: a neighbour's load only ever slows a window down).",
         "",
         "| figure | ours | peer | peer's | ratio | goal | met |",
         "|---|---:|---|---:|---:|---|---|",
