@@ -511,11 +511,10 @@ class VisualPursuer(PolicyBase):
         seen = np.isfinite(t)
         if seen.all():  # the common case: the per-view masks and counts of initialize
             ok, n = self._aux_seen, self._aux_counts
-            mean = np.abs(np.where(ok, t - self._aux_filled, 0.0)).sum(axis=1) / np.maximum(n, 1)
         else:
             ok = self._aux_seen & seen
             n = ok.sum(axis=1)
-            mean = np.abs(np.where(ok, t - self._aux_filled, 0.0)).sum(axis=1) / np.maximum(n, 1)
+        mean = np.abs(np.where(ok, t - self._aux_filled, 0.0)).sum(axis=1) / np.maximum(n, 1)
         enough = n >= self.estimator.min_points
         if not enough.any():
             return False
