@@ -125,7 +125,8 @@ class MarkerPattern:
         return tuple(tuple(int(x) for x in c) for c in self.colors)
 
     def world_transform(self, xe: float, ye: float, psi_b: float) -> tuple[np.ndarray, np.ndarray]:
-        """(M, t) with ``world_points(xe, ye, psi_b) = body_points @ M + t`` (the evader's rigid motion)."""
+        """(M, t) with ``world_points(xe, ye, psi_b) = body_points @ M + t`` (the evader's rigid motion):
+        body x (right) maps to (sin psi, -cos psi), body y (forward) to (cos psi, sin psi)."""
         if not (math.isfinite(xe) and math.isfinite(ye) and math.isfinite(psi_b)):
             raise ValueError(f"evader pose must be finite, got xe={xe!r}, ye={ye!r}, psi_b={psi_b!r}")
         c, s = math.cos(psi_b), math.sin(psi_b)
@@ -133,13 +134,5 @@ class MarkerPattern:
 
     def world_points(self, xe: float, ye: float, psi_b: float) -> np.ndarray:
         """World positions (N, 3) of the markers for an evader at (xe, ye) with body heading psi_b."""
-        if not (math.isfinite(xe) and math.isfinite(ye) and math.isfinite(psi_b)):
-            raise ValueError(f"evader pose must be finite, got xe={xe!r}, ye={ye!r}, psi_b={psi_b!r}")
-        c, s = math.cos(psi_b), math.sin(psi_b)
-        B = self.body_points
-        # body x (right) maps to (sin psi, -cos psi), body y (forward) to (cos psi, sin psi)
-        out = np.empty_like(B)
-        out[:, 0] = xe + B[:, 0] * s + B[:, 1] * c
-        out[:, 1] = ye - B[:, 0] * c + B[:, 1] * s
-        out[:, 2] = B[:, 2]
-        return out
+        M, t = self.world_transform(xe, ye, psi_b)
+        return self.body_points @ M + t

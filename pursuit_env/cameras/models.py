@@ -125,9 +125,10 @@ def observe(camera: Camera, points_world: np.ndarray, pursuer_pose: np.ndarray) 
 _PINHOLE_AXES = [0, 2, 1]  # heading frame (right, forward, up) -> camera frame (right, up, forward)
 
 
-def _inside_image(u: np.ndarray, v: np.ndarray, width: int, height: int) -> np.ndarray:
+def _inside_image(uv: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Mask (...,) of pixels (..., 2) inside the image."""
     # Pixel (i, j) covers [i - 0.5, i + 0.5): the image spans [-0.5, width - 0.5).
-    return (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
+    return np.all((uv >= -0.5) & (uv < (width - 0.5, height - 0.5)), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -218,8 +219,7 @@ class PinholeCamera:
         uv = P[..., :2] * inv[..., None]
         uv *= (self.fx, -self.fy)
         uv += (self.u0, self.v0)
-        lo, hi = (-0.5, -0.5), (self.width - 0.5, self.height - 0.5)  # _inside_image's bounds
-        return uv, front & np.all((uv >= lo) & (uv < hi), axis=-1)
+        return uv, front & _inside_image(uv, self.width, self.height)
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray:
         """Top-view bearing t = atan2(X_c, Z_c) of camera-frame points."""
@@ -329,8 +329,8 @@ class OmnidirectionalCamera:
         u = self.u0 + k * P[..., 0]
         v = self.v0 - k * P[..., 1]
         sin_lo, sin_hi = math.sin(self.min_elevation), math.sin(self.max_elevation)
-        visible = ok & (pz >= sin_lo) & (pz <= sin_hi) & _inside_image(u, v, self.width, self.height)
-        return np.stack((u, v), axis=-1), visible
+        uv = np.stack((u, v), axis=-1)
+        return uv, ok & (pz >= sin_lo) & (pz <= sin_hi) & _inside_image(uv, self.width, self.height)
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray:
         """Top-view bearing t = atan2(x_m, y_m) of mirror-frame points."""

@@ -414,19 +414,6 @@ def is_degenerate(
 # --------------------------------------------------------------------------------------------------
 
 
-def _constrained_normal(
-    P: NDArray, Q: NDArray, S: NDArray, w0: NDArray, w1: NDArray, d_i: float
-) -> NDArray[np.float64]:
-    """Normal matrix (4x4) of Eq. 24 with the tensor of Eq. 26, linear in ``a = (s3, c3, tx3, ty3)/alpha``.
-
-    With ``P, Q, S = u1 v1, u1 v2, u2 v1``: ``sum T u v w = d_i a1 (P w1 + Q w2) + d_i a2 (P w2 - Q w1)
-    + (a3 w2 - a4 w1)(S - Q)``.
-    """
-    D = S - Q
-    A = np.stack([d_i * (P * w0 + Q * w1), d_i * (P * w1 - Q * w0), D * w1, -D * w0], axis=1)
-    return A.T @ A
-
-
 def _pose_from_normal(N: NDArray[np.float64]) -> Pose:
     """min |A a| with ``a1^2 + a2^2 = 1`` (alpha = 1 fixes the scale, the calibrated constraint):
     eliminate (a3, a4) = -K (a1, a2), then the smallest eigenvector of a 2x2 matrix (closed form).
@@ -548,29 +535,15 @@ class _Core:
         X = triangulate(self.dirs12, [Pose(0.0, 0.0, d_i), Pose(0.0, 0.0, 0.0)])
         self.has_depth = np.all(np.isfinite(X), axis=1)
         self.X12 = np.where(self.has_depth[:, None], X, 0.0)
+        # Eq. 24 with the tensor of Eq. 26 is linear in a = (s3, c3, tx3, ty3)/alpha: with P, Q, S = u1 v1,
+        # u1 v2, u2 v1, sum T u v w = d_i a1 (P w1 + Q w2) + d_i a2 (P w2 - Q w1) + (a3 w2 - a4 w1)(S - Q),
+        # i.e. the rows of the system are A = w1 M0 + w2 M1 (w = (w1, w2)), M0 and M1 fixed here.
         du, dv = self.dirs12
-        self.PQS = np.stack([du[:, 0] * dv[:, 0], du[:, 0] * dv[:, 1], du[:, 1] * dv[:, 0]])
-        # Eq. 26's system A = w0 M0 + w1 M1 row by row (see _constrained_normal), for the per-frame fast path
-        P, Q, S = self.PQS
+        P, Q, S = du[:, 0] * dv[:, 0], du[:, 0] * dv[:, 1], du[:, 1] * dv[:, 0]
         D, z = S - Q, np.zeros_like(S)
         self.M0 = np.stack([d_i * P, -d_i * Q, z, -D], axis=1)
         self.M1 = np.stack([d_i * Q, d_i * P, D, z], axis=1)
         self.X12_list = [(float(a), float(b), bool(ok)) for (a, b), ok in zip(self.X12, self.has_depth, strict=True)]
-
-    def linear_constrained(self, w0: NDArray, w1: NDArray, sel: NDArray | slice) -> Pose:
-        """``linear(w, sel, "constrained")`` for unit rays (w0, w1) of the markers ``sel``, in fewer numpy
-        calls (the per-frame path of the default estimator): the same normal matrix and twin test."""
-        A = w0[:, None] * self.M0[sel] + w1[:, None] * self.M1[sel]
-        pose = _pose_from_normal(A.T @ A)
-        c, s = math.cos(pose.phi3), math.sin(pose.phi3)
-        tx, ty = pose.tx3, pose.ty3
-        X = self.X12_list if isinstance(sel, slice) else [self.X12_list[i] for i in np.flatnonzero(sel).tolist()]
-        side = 0.0
-        for (x0, x1, ok), a, b in zip(X, w0.tolist(), w1.tolist(), strict=True):
-            if ok:
-                px, py = c * x0 + s * x1 + tx, -s * x0 + c * x1 + ty
-                side += (px * a + py * b) / math.hypot(px, py)
-        return pose.twin() if side < 0.0 else pose
 
     def linear(self, w: NDArray, sel: NDArray | slice, method: str) -> tuple[Pose, NDArray | None]:
         """Linear pose of C3 (twin resolved) from unit rays w (m, 2) of the markers ``sel``; the SVD
@@ -580,16 +553,19 @@ class _Core:
             T = estimate_tensor_svd(self.u[sel], self.v[sel], w)
             pose = poses_from_tensor(T, self.d_i)[0]
         else:
-            P, Q, S = self.PQS[:, sel]
-            pose = _pose_from_normal(_constrained_normal(P, Q, S, w[:, 0], w[:, 1], self.d_i))
-        # twin by cheirality: the pattern from C1/C2 must lie at the observed bearings of C3
-        X, ok = self.X12[sel], self.has_depth[sel]
+            A = w[:, :1] * self.M0[sel] + w[:, 1:] * self.M1[sel]
+            pose = _pose_from_normal(A.T @ A)
+        # twin by cheirality: the pattern from C1/C2 must lie at the observed bearings of C3 (plain floats:
+        # at most a dozen markers)
         c, s = math.cos(pose.phi3), math.sin(pose.phi3)
-        px = c * X[:, 0] + s * X[:, 1] + pose.tx3
-        py = -s * X[:, 0] + c * X[:, 1] + pose.ty3
-        if np.sum(ok * (px * w[:, 0] + py * w[:, 1]) / np.hypot(px, py)) < 0.0:
-            pose = pose.twin()
-        return pose, T
+        tx, ty = pose.tx3, pose.ty3
+        X = self.X12_list if isinstance(sel, slice) else [self.X12_list[i] for i in np.flatnonzero(sel).tolist()]
+        side = 0.0
+        for (x0, x1, ok), (a, b) in zip(X, w.tolist(), strict=True):
+            if ok:
+                px, py = c * x0 + s * x1 + tx, -s * x0 + c * x1 + ty
+                side += (px * a + py * b) / math.hypot(px, py)
+        return (pose.twin() if side < 0.0 else pose), T
 
     def refine(
         self, pose: Pose, w: NDArray, g3: NDArray, sel: NDArray | slice, iterations: int, joint: bool
@@ -793,9 +769,8 @@ class TrifocalEstimator:
         """``estimate`` for the constrained estimator without refinement or E (the same result)."""
         if not self._all_usable:
             w = w[self._usable]
-        w0, w1 = w[:, 0], w[:, 1]
         with np.errstate(invalid="ignore", over="ignore"):
-            g3 = w0 * w0 + w1 * w1
+            g3 = w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1]
             valid = np.isfinite(g3) & (g3 > 0)
         m = int(np.count_nonzero(valid))
         if m < self.min_points:
@@ -803,11 +778,10 @@ class TrifocalEstimator:
         sel: NDArray | slice = slice(None)
         if m < valid.size:
             sel = valid
-            w0, w1, g3 = w0[valid], w1[valid], g3[valid]
-        n = np.sqrt(g3)
+            w, g3 = w[valid], g3[valid]
         try:
             with np.errstate(all="ignore"):
-                pose = self._core.linear_constrained(w0 / n, w1 / n, sel)
+                pose = self._core.linear(w / np.sqrt(g3)[:, None], sel, "constrained")[0]
         except (np.linalg.LinAlgError, ValueError) as exc:
             return _failed(m, f"estimation failed: {exc}")
         x, y = pose.evader_position(self.d_e)

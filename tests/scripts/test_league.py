@@ -82,3 +82,13 @@ def test_camera_pursuers_start_with_the_evader_in_view():
     assert league.start_cone("feedback") == pytest.approx(np.pi)
     starts = league.league_starts(100, 3, half_angle=cone)
     assert np.all(np.abs(np.arctan2(starts[:, 0], starts[:, 1])) <= cone)
+
+
+def test_boundary_layer_sweep_prints_one_row_per_camera_seed_and_width(capsys) -> None:
+    from scripts.boundary_layer import main
+
+    assert main(["--values", "0.3", "--starts", "1", "--cameras", "conventional", "--workers", "1"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| conventional")]
+    assert len(rows) == 1
+    mean, worst = (float(c) for c in rows[0].strip("|").split("|")[-2:])
+    assert mean == worst and 0.0 <= worst < 0.02  # one start, captured within 2 dt
