@@ -10,7 +10,7 @@ from policies.evaders import (
     UniversalJukeEvader,
     UnpredictableEvader,
 )
-from policies.pursuers import FeedbackPursuer, OpenLoopPursuer, PurePursuitPursuer, feedback_wheel_speeds
+from policies.pursuers import FeedbackPursuer, OpenLoopPursuer, PurePursuitPursuer
 
 __all__ = [
     "BarrierHuggerEvader",
@@ -26,5 +26,4 @@ __all__ = [
     "StraightLineEvader",
     "UniversalJukeEvader",
     "UnpredictableEvader",
-    "feedback_wheel_speeds",
 ]

@@ -2,69 +2,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from policies.base import PolicyBase
-from pursuit_env.game import partition
 from pursuit_env.game.kinematics import twist_to_wheel_speeds
+from pursuit_env.game.law import feedback_control
 from pursuit_env.params import GameParams
-
-
-def feedback_wheel_speeds(
-    reduced_state: np.ndarray, params: GameParams, dt: float, dispersal_sign: np.ndarray | float = 1.0
-) -> np.ndarray:
-    """Theorem 1 / Table 1 as a sampled-data law, vectorized over states (..., 2) -> wheel speeds (..., 2).
-
-    R_S: drive straight at Vp (backward for an evader behind, y < 0). R_R: rotate in place at Vp/b towards
-    the evader (front or back, whichever Table 1's mirror image says); where the angle still needed to put
-    the evader on the axis is less than one step of full rotation, rotate by exactly that angle and drive
-    with what Eq. 3 leaves (|nu| = Vp - b|omega|): the universal surface is a sliding surface and a plain
-    bang-bang law chatters around it (ERRATA). ``dispersal_sign`` (+1 front, -1 back) chooses the side for
-    states on the dispersal surface y = 0, where the caller randomizes.
-    """
-    q = np.asarray(reduced_state, dtype=float)
-    folded, sx, sy = partition.fold_to_first_quadrant(q)
-    sy = np.where(q[..., 1] == 0, np.asarray(dispersal_sign, dtype=float), sy)
-    region = partition.classify(q, params)
-    needed = np.arctan2(folded[..., 0], folded[..., 1])
-    full = params.omega_max
-    turn = np.where(needed < full * dt, needed / dt, full)
-    drive = params.v_pursuer - params.b * turn
-    rotate = region == partition.REGION_ROTATE
-    omega = np.where(rotate, -sx * sy * turn, 0.0)
-    nu = np.where(rotate, sy * drive, sy * params.v_pursuer)
-    return twist_to_wheel_speeds(nu, omega, params.b)
-
-
-def feedback_control(
-    x: float, y: float, params: GameParams, dt: float, dispersal_sign: float = 1.0, boundary_layer: float = 0.0
-) -> tuple[float, float]:
-    """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers).
-
-    ``boundary_layer`` (rad, default 0: Theorem 1 exactly) is the half-width of a band of bearings about the
-    universal surface (x = 0, |y| >= y_c) that counts as on it, for a law fed *estimated* states: inside it
-    the pursuer drives straight, outside it every rotation stops short of the axis by the band's width.
-    Sliding-mode control's boundary layer (docs/visual.md, "Boundary layer"): without it, an estimate that
-    centres the evader to within its error e puts the true state on either side of the US at random, the
-    optimal evader runs to whichever side that is, and each change of side costs the pursuer a rotation of
-    about 2e; with it the evader stays on one side for a one-off cost of about (dV/dphi) * boundary_layer.
-    """
-    sx = -1.0 if x < 0 else 1.0
-    sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
-    vp, b = params.v_pursuer, params.b
-    needed = math.atan2(abs(x), abs(y))
-    if boundary_layer > 0.0 and abs(y) >= params.y_c:  # beyond y_c every off-axis state is in R_R
-        if needed <= boundary_layer:
-            return sy * vp, sy * vp
-        needed -= boundary_layer
-    elif partition.classify_state(x, y, params) != partition.REGION_ROTATE:
-        return sy * vp, sy * vp
-    turn = needed / dt if needed < params.omega_max * dt else params.omega_max
-    nu = sy * (vp - b * turn)
-    omega = -sx * sy * turn
-    return nu - b * omega, nu + b * omega
 
 
 class FeedbackPursuer(PolicyBase):

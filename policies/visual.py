@@ -19,10 +19,18 @@ from typing import Any
 import numpy as np
 
 from policies.base import PolicyBase
-from policies.pursuers import feedback_control
-from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, OmnidirectionalCamera, PinholeCamera
-from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, FrameBuffer, render_markers
+from pursuit_env.cameras import (
+    Camera,
+    ImageNoise,
+    MarkerPattern,
+    MarkerSensor,
+    OmnidirectionalCamera,
+    PinholeCamera,
+    make_camera,
+)
+from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, FrameBuffer
 from pursuit_env.game.kinematics import ddr_pose_after_floats
+from pursuit_env.game.law import feedback_control
 from pursuit_env.params import GameParams
 from pursuit_env.vision.calibration import (
     CalibrationError,
@@ -33,26 +41,6 @@ from pursuit_env.vision.calibration import (
 )
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker, detect_markers
 from pursuit_env.vision.trifocal import TrifocalEstimator, points_from_bearings, points_from_pixels
-
-try:  # the env engineer's sensor (same render signature); a private copy if it is not importable
-    from pursuit_env.envs.spaces import MarkerSensor
-except ImportError:  # pragma: no cover - exercised only without pursuit_env.envs
-
-    @dataclass(frozen=True)
-    class MarkerSensor:  # type: ignore[no-redef]
-        """The pursuer's camera with the evader's marker pattern: the ``ImageSensor`` of ``simulate``."""
-
-        camera: Camera
-        pattern: MarkerPattern = MarkerPattern()
-        noise: ImageNoise | None = None
-
-        def render(
-            self, pursuer_pose: np.ndarray, evader_position: np.ndarray, evader_heading: float, rng: Any
-        ) -> np.ndarray:
-            return render_markers(
-                self.camera, self.pattern, pursuer_pose, evader_position, evader_heading, noise=self.noise, rng=rng
-            )
-
 
 DEFAULT_NOISE = ImageNoise(pixel_std=0.5)
 """The visual pursuer's default image noise: 0.5 px std on every marker centre (the issue's reference)."""
@@ -254,16 +242,7 @@ def line_of_sight_covariance(c: float, s: float, sigma_r: float, sigma_t: float)
 
 
 def _make_camera(camera: str | Camera) -> Camera:
-    if isinstance(camera, str):
-        if camera == "conventional":
-            return PinholeCamera.default()
-        if camera == "conventional-narrow":
-            return PinholeCamera.narrow()
-        if camera in ("omnidirectional", "omni"):
-            return OmnidirectionalCamera()
-        raise ValueError(
-            f"camera must be 'conventional', 'conventional-narrow', 'omnidirectional' or a camera, got {camera!r}"
-        )
+    camera = make_camera("omnidirectional" if camera == "omni" else camera)
     if not isinstance(camera, (PinholeCamera, OmnidirectionalCamera)):
         raise ValueError(f"camera must be a PinholeCamera or OmnidirectionalCamera, got {type(camera).__name__}")
     return camera

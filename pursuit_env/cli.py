@@ -1,4 +1,8 @@
-"""The ``pursuit-env`` command line: play a game, print the game value, and the project's scripts."""
+"""The ``pursuit-env`` command line: play a game, print the game value, and run the experiments.
+
+The composition root's front door: ``play`` and ``value`` are here; every other command is the ``main(argv)``
+of a module in `pursuit_env.experiments`, imported only when it runs.
+"""
 
 from __future__ import annotations
 
@@ -13,14 +17,42 @@ import numpy as np
 
 from pursuit_env.params import GameParams
 
-# Subcommands implemented by scripts/ modules (each has ``main(argv) -> int``).
-SCRIPT_COMMANDS = {
-    "reproduce": "scripts.reproduce_paper",
-    "benchmark": "scripts.benchmark",
-    "train-evader": "scripts.train_evader",
-    "train-pursuer": "scripts.train_pursuer",
-    "train-rllib": "scripts.train_rllib",
+EXPERIMENTS = "pursuit_env.experiments"
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "reproduce": (f"{EXPERIMENTS}.reproduce_paper", "the paper's Sec. 6 experiments: figures, a GIF, results.md"),
+    "train-evader": (f"{EXPERIMENTS}.training.train_evader", "train an adversarial evader with stable-baselines3"),
+    "train-pursuer": (f"{EXPERIMENTS}.training.train_pursuer", "train a learned pursuer with stable-baselines3"),
+    "train-rllib": (f"{EXPERIMENTS}.training.train_rllib", "train with RLlib PPO (needs Ray: see the README)"),
+    "training-report": (f"{EXPERIMENTS}.training.training_report", "every training number of docs/training.md"),
 }
+"""Commands that hand their arguments to a module's ``main(argv)``: name -> (module, one-line help)."""
+
+GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
+    "benchmark": (
+        "benchmarks: the league and the speed figures",
+        {
+            "league": (f"{EXPERIMENTS}.league", "every pursuer against every evader -> Markdown, CSV, JSON"),
+            "speed": (f"{EXPERIMENTS}.speed", "throughput against peers (mpe2, VMAS, a numpy floor)"),
+            "visual": (f"{EXPERIMENTS}.bench_visual", "frames/s of the visual pursuer on the Sec. 6.2/6.3 games"),
+            "camera": (f"{EXPERIMENTS}.bench_camera", "render, detect and track times per frame"),
+            "soak": (f"{EXPERIMENTS}.soak", "10^6 env steps: no exception, no NaN, flat memory"),
+            "ray-speedup": (f"{EXPERIMENTS}.league_ray", "the league on 1 and 2 Ray workers (needs Ray)"),
+        },
+    ),
+    "study": (
+        "studies that write the tables of docs/",
+        {
+            "accuracy-trifocal": (f"{EXPERIMENTS}.studies.accuracy_trifocal", "1D trifocal estimators' accuracy"),
+            "accuracy-visual": (f"{EXPERIMENTS}.studies.accuracy_visual", "the visual pursuer's estimate, end to end"),
+            "boundary-layer": (f"{EXPERIMENTS}.studies.boundary_layer", "regret vs the law's boundary layer"),
+            "calibration": (f"{EXPERIMENTS}.studies.calibration_study", "self-calibration accuracy"),
+            "calibration-games": (f"{EXPERIMENTS}.studies.calibration_games", "self-calibrated pursuer in play"),
+            "theorem2": (f"{EXPERIMENTS}.studies.theorem2", "Theorem 2's field-of-view bound in play"),
+        },
+    ),
+}
+"""Command groups (``pursuit-env benchmark league ...``): name -> (help, {sub-command: (module, help)})."""
 
 
 def parse_point(text: str) -> tuple[float, float]:
@@ -47,8 +79,8 @@ def _params(args: argparse.Namespace) -> GameParams:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pursuit-env", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="pursuit-env", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     play = sub.add_parser("play", help="play one game and print its outcome")
     play.add_argument("--pursuer", default="feedback", help="feedback, open-loop, pure-pursuit, visual-...")
     play.add_argument("--evader", default="optimal", help="optimal, random, straight:HEADING, ...")
@@ -62,9 +94,27 @@ def build_parser() -> argparse.ArgumentParser:
     value.add_argument("--start", type=parse_point, required=True, help="reduced state X,Y")
     value.add_argument("--json", action="store_true")
     _add_params(value)
-    for name in SCRIPT_COMMANDS:
-        sub.add_parser(name, help=f"see `pursuit-env {name} --help`", add_help=False)
+    for name, (_, text) in COMMANDS.items():
+        sub.add_parser(name, help=text, add_help=False)
+    for name, (text, _) in GROUPS.items():
+        sub.add_parser(name, help=text, add_help=False)
     return parser
+
+
+def _run_module(module: str, argv: Sequence[str]) -> int:
+    return int(importlib.import_module(module).main(list(argv)) or 0)
+
+
+def _group_main(group: str, argv: Sequence[str]) -> int:
+    text, members = GROUPS[group]
+    parser = argparse.ArgumentParser(prog=f"pursuit-env {group}", description=text)
+    sub = parser.add_subparsers(dest="which", required=True, metavar="NAME")
+    for name, (_, help_text) in members.items():
+        sub.add_parser(name, help=help_text, add_help=False)
+    if not argv or argv[0] not in members:
+        parser.parse_args(argv)  # prints the usage and the choices (exit 0 for --help, 2 otherwise)
+        return 2
+    return _run_module(members[argv[0]][0], argv[1:])
 
 
 def _play(args: argparse.Namespace) -> int:
@@ -120,9 +170,10 @@ def _value(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SCRIPT_COMMANDS:
-        module = importlib.import_module(SCRIPT_COMMANDS[argv[0]])
-        return int(module.main(argv[1:]) or 0)
+    if argv and argv[0] in COMMANDS:
+        return _run_module(COMMANDS[argv[0]][0], argv[1:])
+    if argv and argv[0] in GROUPS:
+        return _group_main(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -1,41 +1,6 @@
-"""Train an RL pursuer with stable-baselines3, a learned baseline for the optimal law (`pursuit-env train-pursuer`).
+"""Thin entry point: `pursuit-env train-pursuer` (`pursuit_env.experiments.training.train_pursuer`)."""
 
-The agent plays `PursuitEvasion/Pursuer-v0` (state observations: the reduced state (x, y), Eq. 1; actions:
-wheel speeds, Eq. 3) against a fixed evader: a scripted one of `policies.registry.SCRIPTED_EVADERS`
-(the native vector env for `random`) or a trained evader `model:PATH` (scripts/train_evader.py). The
-training reward is minus the elapsed time minus the distance shaping `shaping * (r' - r)/Vp`; evaluation
-is the true capture time of `simulate` against `game_value`: regret = capture time - value, per start.
-
-Example: ``pursuit-env train-pursuer --evader random --timesteps 200000 --out runs/pursuer-random``;
-the model is then ``--pursuer model:runs/pursuer-random``.
-"""
-
-from __future__ import annotations
-
-import argparse
-import sys
-from collections.abc import Sequence
-
-from policies.registry import SCRIPTED_EVADERS
-from scripts.train_evader import add_common_arguments, build_evader, config_from_args, print_result, train
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env train-pursuer", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--evader", default="random", help=f"fixed evader: {', '.join(SCRIPTED_EVADERS)} or model:PATH")
-    add_common_arguments(parser, "runs/pursuer")
-    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
-    try:
-        build_evader(args.evader)  # fail before any work on an unknown evader or a bad model path
-        cfg = config_from_args(args, "pursuer", args.evader, args.start_pool or 0)
-        result = train(cfg)
-    except ValueError as err:
-        parser.exit(2, f"pursuit-env train-pursuer: error: {err}\n")
-    print_result(result)
-    return 0
-
-
-__all__ = ["main"]
+from pursuit_env.experiments.training.train_pursuer import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

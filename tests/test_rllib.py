@@ -13,10 +13,12 @@ ray = pytest.importorskip("ray")
 from ray.rllib.env.multi_agent_env import MultiAgentEnv  # noqa: E402
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner  # noqa: E402
 
-from policies.pursuers import FeedbackPursuer, feedback_wheel_speeds  # noqa: E402
-from pursuit_env import parallel_env, rllib  # noqa: E402
+from policies.pursuers import FeedbackPursuer  # noqa: E402
+from pursuit_env import cli, parallel_env, rllib  # noqa: E402
+from pursuit_env.experiments import league, league_ray  # noqa: E402
+from pursuit_env.experiments.training import train_rllib  # noqa: E402
+from pursuit_env.game.law import feedback_wheel_speeds  # noqa: E402
 from pursuit_env.params import GameParams  # noqa: E402
-from scripts import benchmark, league, league_ray, train_rllib  # noqa: E402
 
 FAST = {"train_batch_size": 200, "minibatch_size": 100, "num_epochs": 1, "hidden": (16,)}
 PARAMS = GameParams(v_pursuer=2.0, v_evader=0.8, b=0.5, l=0.6)  # Vp != 1 so a missing action scaling shows
@@ -230,8 +232,8 @@ def test_ray_and_local_league_backends_give_identical_tables(ray_runtime, tmp_pa
         "10",
         "--no-progress",
     ]
-    assert benchmark.main(["league", *common, "--workers", "1", "--out", str(tmp_path / "local")]) == 0
-    assert benchmark.main(["league", *common, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
+    assert cli.main(["benchmark"] + ["league", *common, "--workers", "1", "--out", str(tmp_path / "local")]) == 0
+    assert cli.main(["benchmark"] + ["league", *common, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
     for name in ("league.md", "league.csv", "league_games.csv"):
         assert (tmp_path / "ray" / name).read_text() == (tmp_path / "local" / name).read_text(), name
     # run_ray directly, with chunks of one game and of many: the order and the numbers do not change.

@@ -2,26 +2,31 @@
 
 from pursuit_env.cameras.markers import MarkerPattern
 from pursuit_env.cameras.models import (
+    CAMERA_PRESETS,
     DEFAULT_HALF_FOV,
     NARROW_HALF_FOV,
     Camera,
     CameraObservation,
     OmnidirectionalCamera,
     PinholeCamera,
+    make_camera,
     observe,
     world_to_heading_frame,
 )
-from pursuit_env.cameras.render import ImageNoise, render_markers
+from pursuit_env.cameras.render import ImageNoise, MarkerSensor, render_markers
 
 __all__ = [
+    "CAMERA_PRESETS",
     "DEFAULT_HALF_FOV",
     "NARROW_HALF_FOV",
     "Camera",
     "CameraObservation",
     "ImageNoise",
     "MarkerPattern",
+    "MarkerSensor",
     "OmnidirectionalCamera",
     "PinholeCamera",
+    "make_camera",
     "observe",
     "render_markers",
     "world_to_heading_frame",

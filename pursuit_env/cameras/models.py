@@ -353,3 +353,24 @@ class OmnidirectionalCamera:
         """1D projective points [sin t, cos t] of pixels (..., 2) (Sec. 4, Fig. 3a)."""
         t = self.pixel_to_bearing(pixels)
         return np.stack((np.sin(t), np.cos(t)), axis=-1)
+
+
+CAMERA_PRESETS = ("conventional", "conventional-narrow", "omnidirectional")
+"""Camera presets by name (`make_camera`)."""
+
+
+def make_camera(camera: str | Camera) -> Camera:
+    """A camera preset by name ("conventional": 65 deg half-FOV > S; "conventional-narrow": 40 deg < S;
+    "omnidirectional": the unified catadioptric model) or a camera instance, returned as is."""
+    if isinstance(camera, str):
+        if camera == "conventional":
+            return PinholeCamera.default()
+        if camera == "conventional-narrow":
+            return PinholeCamera.narrow()
+        if camera == "omnidirectional":
+            return OmnidirectionalCamera()
+        raise ValueError(f"camera must be one of {CAMERA_PRESETS} or a camera instance, got {camera!r}")
+    for attr in ("width", "height", "to_camera_frame", "project", "pixel_to_bearing"):
+        if not hasattr(camera, attr):
+            raise ValueError(f"camera {camera!r} lacks {attr!r}: pass a preset name or a pursuit_env.cameras model")
+    return camera

@@ -189,3 +189,24 @@ def _draw_markers(
         roi = img[y0:y1, x0:x1]
         roi[...] = cv2.GaussianBlur(roi, (0, 0), blur)
     return x0, y0, x1, y1
+
+
+@dataclass(frozen=True)
+class MarkerSensor:
+    """The pursuer's camera with the evader's marker pattern: the `ImageSensor` of `simulate`."""
+
+    camera: Camera
+    pattern: MarkerPattern = MarkerPattern()
+    noise: ImageNoise | None = None
+
+    def render(
+        self,
+        pursuer_pose: np.ndarray,
+        evader_position: np.ndarray,
+        evader_heading: float,
+        rng: np.random.Generator | None,
+    ) -> np.ndarray:
+        """A fresh uint8 (H, W, 3) BGR image of the markers (Sec. 4); noise draws from rng."""
+        return render_markers(
+            self.camera, self.pattern, pursuer_pose, evader_position, evader_heading, noise=self.noise, rng=rng
+        )

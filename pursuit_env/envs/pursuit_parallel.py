@@ -20,7 +20,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from pettingzoo import ParallelEnv
 
-from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, make_camera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
@@ -147,10 +147,10 @@ class PursuitGame:
                 f"start_radius_max must exceed {sp.START_RADIUS_FACTOR} l = {r_min}, got {start_radius_max!r}"
             )
         self.pursuer_obs = pursuer_obs
-        self.camera = sp.make_camera(camera)
+        self.camera = make_camera(camera)
         self.pattern = pattern if pattern is not None else MarkerPattern()
         self.noise = noise
-        self.sensor = sp.MarkerSensor(self.camera, self.pattern, noise)
+        self.sensor = MarkerSensor(self.camera, self.pattern, noise)
         self.evader_body = evader_body
         self.dt = float(dt)
         self.max_time = float(max_time)
@@ -302,7 +302,7 @@ class PursuitGame:
         if image is None:
             # No camera image this step (state observations): a noise-free one, so that rendering
             # never draws from the env's RNG.
-            image = sp.MarkerSensor(self.camera, self.pattern, None).render(self.pose, self.evader, self.heading, None)
+            image = MarkerSensor(self.camera, self.pattern, None).render(self.pose, self.evader, self.heading, None)
         return render_world(
             params=self.params,
             pursuer_pose=self.pose,

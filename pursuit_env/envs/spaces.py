@@ -15,14 +15,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from pursuit_env.cameras import (
-    Camera,
-    ImageNoise,
-    MarkerPattern,
-    OmnidirectionalCamera,
-    PinholeCamera,
-    render_markers,
-)
+from pursuit_env.cameras import Camera
 from pursuit_env.game import partition
 from pursuit_env.params import GameParams
 
@@ -31,7 +24,6 @@ EVADER = "evader_0"
 AGENTS = (PURSUER, EVADER)
 
 PURSUER_OBS_KINDS = ("image", "state", "bearings")
-CAMERA_PRESETS = ("conventional", "conventional-narrow", "omnidirectional")
 
 EVADER_OBS_FIELDS = (
     "x",
@@ -146,52 +138,7 @@ def evader_action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 
 
-# --- cameras, images and bearings ------------------------------------------------------------------------
-
-
-def make_camera(camera: str | Camera) -> Camera:
-    """A camera preset by name ("conventional": 65 deg half-FOV > S; "conventional-narrow": 40 deg < S;
-    "omnidirectional": the unified catadioptric model) or a camera instance, returned as is."""
-    if isinstance(camera, str):
-        if camera == "conventional":
-            return PinholeCamera.default()
-        if camera == "conventional-narrow":
-            return PinholeCamera.narrow()
-        if camera == "omnidirectional":
-            return OmnidirectionalCamera()
-        raise ValueError(f"camera must be one of {CAMERA_PRESETS} or a camera instance, got {camera!r}")
-    for attr in ("width", "height", "to_camera_frame", "project", "pixel_to_bearing"):
-        if not hasattr(camera, attr):
-            raise ValueError(f"camera {camera!r} lacks {attr!r}: pass a preset name or a pursuit_env.cameras model")
-    return camera
-
-
-def camera_half_fov(camera: Camera) -> float:
-    """Horizontal half field of view (rad); pi for a camera that sees all around (omnidirectional)."""
-    if isinstance(camera, PinholeCamera):
-        return camera.half_fov
-    return math.pi
-
-
-@dataclass(frozen=True)
-class MarkerSensor:
-    """The pursuer's camera with the evader's marker pattern: the `ImageSensor` of `simulate`."""
-
-    camera: Camera
-    pattern: MarkerPattern = MarkerPattern()
-    noise: ImageNoise | None = None
-
-    def render(
-        self,
-        pursuer_pose: np.ndarray,
-        evader_position: np.ndarray,
-        evader_heading: float,
-        rng: np.random.Generator | None,
-    ) -> np.ndarray:
-        """A fresh uint8 (H, W, 3) BGR image of the markers (Sec. 4); noise draws from rng."""
-        return render_markers(
-            self.camera, self.pattern, pursuer_pose, evader_position, evader_heading, noise=self.noise, rng=rng
-        )
+# --- images and bearings ------------------------------------------------------------------------
 
 
 def image_space(camera: Camera) -> spaces.Box:
@@ -284,10 +231,8 @@ class ModelEvader:
 
 __all__ = [
     "AGENTS",
-    "CAMERA_PRESETS",
     "EVADER",
     "EVADER_OBS_FIELDS",
-    "MarkerSensor",
     "ModelEvader",
     "PURSUER",
     "PURSUER_OBS_KINDS",
@@ -298,7 +243,6 @@ __all__ = [
     "evader_action_to_velocity",
     "evader_observation_space",
     "evader_observation_vector",
-    "make_camera",
     "pursuer_action_space",
     "pursuer_state_space",
     "region_code",

@@ -16,10 +16,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from policies.pursuers import feedback_wheel_speeds
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
+from pursuit_env.game.law import feedback_wheel_speeds
 from pursuit_env.game.simulate import parse_start
 from pursuit_env.params import GameParams
 

@@ -11,7 +11,7 @@ import pytest
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, seed_test
 
 import pursuit_env.envs as envs_module
-from pursuit_env.cameras import ImageNoise, PinholeCamera
+from pursuit_env.cameras import ImageNoise, MarkerSensor, PinholeCamera
 from pursuit_env.cameras.render import marker_radii_px
 from pursuit_env.envs import EpisodeEndedError, env, parallel_env
 from pursuit_env.envs import spaces as sp
@@ -331,7 +331,7 @@ def test_image_observation_is_the_camera_image() -> None:
     penv = parallel_env(pursuer_obs="image", start=(0.3, 3.0))
     obs, _ = penv.reset(seed=0)
     g = penv.game
-    ref = sp.MarkerSensor(g.camera, g.pattern).render(g.pose, g.evader, g.heading, None)
+    ref = MarkerSensor(g.camera, g.pattern).render(g.pose, g.evader, g.heading, None)
     assert obs[P].shape == (480, 640, 3) and obs[P].dtype == np.uint8
     np.testing.assert_array_equal(obs[P], ref)
     assert np.count_nonzero(obs[P]) > 100
@@ -425,7 +425,7 @@ def test_policy_observation_is_simulates_dict() -> None:
 @pytest.mark.parametrize("pursuer_obs", ["state", "image"])
 def test_soak_short(pursuer_obs: str) -> None:
     """scripts/soak.py's check, shorter: no exception, no NaN, flat memory."""
-    from scripts.soak import soak
+    from pursuit_env.experiments.soak import soak
 
     r = soak(pursuer_obs, 40_000, seed=1)
     assert r["exceptions"] == 0, r["first_error"]

@@ -307,8 +307,8 @@ def test_boundary_layer_scales_with_the_bearing_noise_and_is_validated() -> None
 @pytest.mark.parametrize("camera", CAMERAS)
 def test_regret_against_the_optimal_evader_is_within_the_discretization_error(camera: str) -> None:
     """The league's claim (docs/league.md) on four of its starts, the worst ones without the boundary layer."""
+    from pursuit_env.experiments.league import league_starts, start_cone
     from pursuit_env.game.value import game_value
-    from scripts.league import league_starts, start_cone
 
     spec = "visual-conventional" if camera == "conventional" else "visual-omni"
     starts = league_starts(20, 0, half_angle=start_cone(spec))[4:8]

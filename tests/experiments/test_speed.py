@@ -1,7 +1,7 @@
 import numpy as np
 
 from pursuit_env import GameParams
-from scripts import speed
+from pursuit_env.experiments import speed
 
 
 def test_batched_rate_counts_game_steps():

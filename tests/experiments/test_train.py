@@ -14,9 +14,7 @@ from policies.pursuers import OpenLoopPursuer  # noqa: E402
 from policies.registry import make_evader, make_pursuer  # noqa: E402
 from pursuit_env import cli  # noqa: E402
 from pursuit_env.envs.single_agent import EvaderEnv  # noqa: E402
-from pursuit_env.game.value import game_value  # noqa: E402
-from pursuit_env.params import GameParams  # noqa: E402
-from scripts.train_evader import (  # noqa: E402
+from pursuit_env.experiments.training.train_evader import (  # noqa: E402
     CachedOpenLoopPursuer,
     StartPool,
     TrainConfig,
@@ -27,6 +25,8 @@ from scripts.train_evader import (  # noqa: E402
     summarize,
     train,
 )
+from pursuit_env.game.value import game_value  # noqa: E402
+from pursuit_env.params import GameParams  # noqa: E402
 
 
 def _cfg(tmp_path, **kw) -> TrainConfig:

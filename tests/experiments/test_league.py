@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from pursuit_env import GameParams
-from scripts import benchmark, league
+from pursuit_env import GameParams, cli
+from pursuit_env.experiments import league
 
 
 def small_tasks(pursuers=("feedback", "pure-pursuit"), evaders=("random", "straight"), n=3):
@@ -56,8 +56,9 @@ def test_an_escape_counts_in_the_capture_rate():
 
 
 def test_cli_league(tmp_path, capsys):
-    rc = benchmark.main(
-        [
+    rc = cli.main(
+        ["benchmark"]
+        + [
             "league",
             "--pursuers",
             "feedback",
@@ -85,7 +86,7 @@ def test_camera_pursuers_start_with_the_evader_in_view():
 
 
 def test_boundary_layer_sweep_prints_one_row_per_camera_seed_and_width(capsys) -> None:
-    from scripts.boundary_layer import main
+    from pursuit_env.experiments.studies.boundary_layer import main
 
     assert main(["--values", "0.3", "--starts", "1", "--cameras", "conventional", "--workers", "1"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| conventional")]

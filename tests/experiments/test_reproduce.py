@@ -11,9 +11,9 @@ import pytest
 
 from policies import FeedbackPursuer, OpenLoopPursuer, OptimalEvader, StraightLineEvader
 from pursuit_env import GameParams, game_value, simulate
+from pursuit_env.experiments import reproduce_paper as rp
 from pursuit_env.game import partition
 from pursuit_env.game.value import rotation_phase_value
-from scripts import reproduce_paper as rp
 
 PARAMS = GameParams()
 

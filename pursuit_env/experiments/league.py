@@ -1,0 +1,302 @@
+"""The pursuer-evader league: every pursuer against every evader over a seeded set of starts.
+
+Pure pieces (``league_tasks``, ``play_task``, ``summarize``) so that any backend can run the games: the local
+process pool here, or Ray (``--backend ray``). Same seeds, same numbers, whatever the backend.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from policies.registry import SCRIPTED_EVADERS
+from pursuit_env.params import GameParams
+
+DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
+DEFAULT_EVADERS = SCRIPTED_EVADERS
+
+
+@dataclass(frozen=True)
+class GameTask:
+    """One game of the league: picklable, so that a process pool or a Ray task can play it."""
+
+    pursuer: str
+    evader: str
+    start_index: int
+    start: tuple[float, float]
+    seed: int
+    dt: float
+    max_time: float
+    params: GameParams
+
+
+def league_starts(n: int, seed: int, r_min: float = 1.05, r_max: float = 5.0, half_angle: float = np.pi) -> np.ndarray:
+    """``n`` seeded starts, uniform in area over the annulus r_min <= r <= r_max, at bearings |phi| <=
+    ``half_angle`` (all angles by default), in units of l."""
+    if n < 1:
+        raise ValueError(f"the league needs at least one start, got {n}")
+    rng = np.random.default_rng(seed)
+    r = np.sqrt(rng.uniform(r_min**2, r_max**2, n))
+    phi = rng.uniform(-half_angle, half_angle, n)
+    return np.stack([r * np.sin(phi), r * np.cos(phi)], axis=-1)
+
+
+def start_cone(pursuer: str) -> float:
+    """Half-angle of the bearings a pursuer can start from: a forward camera's pursuer starts with the
+    evader in view (Theorem 2's premise: "if the evader is initially visible"), 90 % of its half-FOV;
+    every other pursuer from all around (pi)."""
+    from policies.registry import make_pursuer
+    from pursuit_env.cameras import PinholeCamera
+
+    camera = getattr(make_pursuer(pursuer), "camera", None) if pursuer.startswith("visual") else None
+    return 0.9 * camera.half_fov if isinstance(camera, PinholeCamera) else float(np.pi)
+
+
+def resolve_evader_spec(spec: str, start_index: int, seed: int) -> str:
+    """``straight`` without a heading gets a seeded random world heading per start."""
+    if spec == "straight":
+        heading = np.random.default_rng([seed, start_index, 7]).uniform(-np.pi, np.pi)
+        return f"straight:{heading:.6f}"
+    return spec
+
+
+def league_tasks(
+    pursuers: Sequence[str],
+    evaders: Sequence[str],
+    starts: np.ndarray,
+    *,
+    seed: int,
+    dt: float,
+    max_time: float,
+    params: GameParams,
+) -> list[GameTask]:
+    """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
+    randomness from the same start. ``starts`` is an array, or a function of the pursuer's spec returning
+    one (so that camera pursuers get starts in view)."""
+    tasks = []
+    for p in pursuers:
+        ps = starts(p) if callable(starts) else starts
+        for e in evaders:
+            for i, s in enumerate(ps):
+                tasks.append(GameTask(p, e, i, (float(s[0]), float(s[1])), seed + 1000 * i, dt, max_time, params))
+    return tasks
+
+
+def play_task(task: GameTask) -> dict:
+    """Play one league game and return its row (plain types only)."""
+    from policies.registry import make_evader, make_pursuer
+    from pursuit_env.game.simulate import simulate
+    from pursuit_env.game.value import game_value
+
+    pursuer = make_pursuer(task.pursuer)
+    evader = make_evader(resolve_evader_spec(task.evader, task.start_index, task.seed))
+    ep = simulate(pursuer, evader, task.start, params=task.params, dt=task.dt, max_time=task.max_time, seed=task.seed)
+    value = float(game_value(*task.start, task.params))
+    return {
+        "pursuer": task.pursuer,
+        "evader": task.evader,
+        "start_index": task.start_index,
+        "x0": task.start[0],
+        "y0": task.start[1],
+        "captured": bool(ep.captured),
+        "capture_time": float(ep.capture_time) if ep.captured else math.nan,
+        "value": value,
+        "regret": float(ep.capture_time - value) if ep.captured else math.nan,
+        "final_distance": float(ep.distance[-1]),
+    }
+
+
+def run_local(tasks: Sequence[GameTask], workers: int | None = None, progress: bool = True) -> list[dict]:
+    """Play the games on a local process pool (``workers`` processes; 1 = in this process)."""
+    workers = workers or os.cpu_count() or 1
+    bar = _progress(len(tasks), progress)
+    rows: list[dict] = []
+    if workers == 1:
+        for t in tasks:
+            rows.append(play_task(t))
+            bar(1)
+    else:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for row in pool.imap(play_task, tasks, chunksize=1):
+                rows.append(row)
+                bar(1)
+    bar(0, close=True)
+    return rows
+
+
+def _progress(total: int, enabled: bool) -> Callable[..., None]:
+    if not enabled:
+        return lambda n, close=False: None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dev dependency
+        return lambda n, close=False: None
+    bar = tqdm(total=total, desc="league games", unit="game")
+
+    def update(n: int, close: bool = False) -> None:
+        if n:
+            bar.update(n)
+        if close:
+            bar.close()
+
+    return update
+
+
+@dataclass(frozen=True)
+class PairSummary:
+    pursuer: str
+    evader: str
+    games: int
+    capture_rate: float
+    mean_time: float
+    p95_time: float
+    max_time: float
+    mean_regret: float
+    max_regret: float
+
+
+def summarize(rows: Iterable[dict], pursuers: Sequence[str], evaders: Sequence[str]) -> list[PairSummary]:
+    """Per (pursuer, evader): capture rate, mean/95th-percentile/max capture time and mean/max regret against
+    the game value (over captured games; an escape counts in the capture rate)."""
+    rows = list(rows)
+    out = []
+    for p in pursuers:
+        for e in evaders:
+            sel = [r for r in rows if r["pursuer"] == p and r["evader"] == e]
+            if not sel:
+                continue
+            t = np.array([r["capture_time"] for r in sel if r["captured"]])
+            reg = np.array([r["regret"] for r in sel if r["captured"]])
+            nan = math.nan
+            out.append(
+                PairSummary(
+                    p,
+                    e,
+                    len(sel),
+                    len(t) / len(sel),
+                    float(t.mean()) if len(t) else nan,
+                    float(np.percentile(t, 95)) if len(t) else nan,
+                    float(t.max()) if len(t) else nan,
+                    float(reg.mean()) if len(reg) else nan,
+                    float(reg.max()) if len(reg) else nan,
+                )
+            )
+    return out
+
+
+def markdown_table(summary: Sequence[PairSummary]) -> str:
+    lines = [
+        "| pursuer | evader | games | captured | mean t (s) | p95 t (s) | max t (s) "
+        "| mean regret (s) | max regret (s) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for s in summary:
+        lines.append(
+            f"| {s.pursuer} | {s.evader} | {s.games} | {100 * s.capture_rate:.0f} % | {s.mean_time:.2f} | "
+            f"{s.p95_time:.2f} | {s.max_time:.2f} | {s.mean_regret:+.3f} | {s.max_regret:+.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], meta: dict) -> dict[str, Path]:
+    """Markdown, CSV (per pair and per game) and JSON outputs."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "markdown": out_dir / "league.md",
+        "csv": out_dir / "league.csv",
+        "games_csv": out_dir / "league_games.csv",
+        "json": out_dir / "league.json",
+    }
+    paths["markdown"].write_text(f"# League\n\n{meta_line(meta)}\n\n{markdown_table(summary)}\n")
+    with paths["csv"].open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(asdict(summary[0])))
+        w.writeheader()
+        w.writerows(asdict(s) for s in summary)
+    with paths["games_csv"].open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    paths["json"].write_text(
+        json.dumps({"meta": meta, "summary": [asdict(s) for s in summary], "games": rows}, indent=1, allow_nan=True)
+    )
+    return paths
+
+
+def meta_line(meta: dict) -> str:
+    return (
+        f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, "
+        "all angles; "
+        "the forward conventional camera's pursuer starts within 90 % of its half-FOV, Theorem 2's premise), "
+        f"dt = {meta['dt']} s, max_time = {meta['max_time']} s, params {meta['params']}; regret = capture time "
+        f"- game value, over captured games."
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``pursuit-env benchmark league``: play the league and write Markdown, CSV and JSON."""
+    parser = argparse.ArgumentParser(prog="pursuit-env benchmark league", description=__doc__)
+    parser.add_argument("--pursuers", nargs="+", default=list(DEFAULT_PURSUERS))
+    parser.add_argument("--evaders", nargs="+", default=list(DEFAULT_EVADERS))
+    parser.add_argument("--pursuer-model", action="append", default=[], help="add a learned pursuer (SB3 .zip)")
+    parser.add_argument("--evader-model", action="append", default=[], help="add a trained evader (SB3 .zip)")
+    parser.add_argument("--starts", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dt", type=float, default=0.01)
+    parser.add_argument("--max-time", type=float, default=30.0)
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local")
+    parser.add_argument("--ray-address", default=None, help="Ray cluster address (default: a local runtime)")
+    parser.add_argument("--out", type=Path, default=Path("results/league"))
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    params = GameParams()
+    pursuers = list(args.pursuers) + [f"model:{p}" for p in args.pursuer_model]
+    evaders = list(args.evaders) + [f"model:{p}" for p in args.evader_model]
+    cones = {p: start_cone(p) for p in pursuers}
+
+    def starts(pursuer: str):
+        return league_starts(args.starts, args.seed, half_angle=cones[pursuer])
+
+    tasks = league_tasks(
+        pursuers, evaders, starts, seed=args.seed, dt=args.dt, max_time=args.max_time, params=params
+    )
+    t0 = time.perf_counter()
+    if args.backend == "ray":
+        from pursuit_env.experiments import league_ray
+
+        rows = league_ray.run_ray(tasks, address=args.ray_address, progress=not args.no_progress)
+    else:
+        rows = run_local(tasks, workers=args.workers, progress=not args.no_progress)
+    elapsed = time.perf_counter() - t0
+    summary = summarize(rows, pursuers, evaders)
+    meta = {
+        "starts": args.starts,
+        "seed": args.seed,
+        "r_min": 1.05,
+        "r_max": 5.0,
+        "dt": args.dt,
+        "max_time": args.max_time,
+        "params": asdict(params),
+        "backend": args.backend,
+        "wall_s": elapsed,
+        "games": len(tasks),
+    }
+    paths = write_outputs(args.out, rows, summary, meta)
+    print(markdown_table(summary))
+    print(f"{len(tasks)} games in {elapsed:.1f} s ({args.backend}); wrote " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

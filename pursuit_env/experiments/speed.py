@@ -1,0 +1,464 @@
+"""Throughput benchmark: every figure is a ratio against a peer measured in the same run.
+
+``pursuit-env benchmark speed [--quick] [--out results/speed]``. It pins itself to one thread (OpenCV, BLAS)
+so that "steps per second" means on one core. Peers: mpe2's ``simple_tag_v3`` (PettingZoo parallel API, random
+actions), VMAS's ``simple_tag`` at the same batch size when VMAS is installed, and our own step written as
+plain batched numpy (the floor of the native vector env).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+import tracemalloc
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+
+from pursuit_env.params import GameParams  # noqa: E402
+
+GOALS = {
+    "parallel_state_vs_mpe2": 10.0,
+    "parallel_image_steps_per_s": 3000.0,
+    "parallel_image_vs_mpe2_rgb": 5.0,
+    "vector_feedback_100k_vs_floor": 1 / 3,
+    "visual_fps": 2000.0,
+}
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}, numpy {np.__version__}"
+
+
+TIMING_WINDOWS = 5
+"""A figure is the best of this many windows of budget / TIMING_WINDOWS seconds (peers alike): on a shared
+machine a neighbour's burst slows a window down, never speeds one up, so the best window is the stable one."""
+
+
+def timed(fn: Callable[[], int], budget: float, windows: int = TIMING_WINDOWS) -> float:
+    """Run ``fn`` (one chunk of work returning how many units it did) for ``budget`` seconds after a warm-up,
+    in ``windows`` windows; the best window's units/s."""
+    fn()  # warm-up
+    best, window = 0.0, budget / windows
+    for _ in range(windows):
+        done, t0 = 0, time.perf_counter()
+        while True:
+            done += fn()
+            elapsed = time.perf_counter() - t0
+            if elapsed >= window:
+                break
+        best = max(best, done / elapsed)
+    return best
+
+
+def parallel_rate(make_env: Callable[[], object], budget: float, render: bool = False, chunk: int = 200) -> float:
+    """Steps per second of a PettingZoo parallel env with random actions (pre-drawn), resetting at episode end."""
+    env = make_env()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    spaces = {a: env.action_space(a) for a in env.possible_agents}
+    for space in spaces.values():
+        space.seed(0)
+    pools = {a: [spaces[a].sample() for _ in range(256)] for a in env.possible_agents}
+
+    def run() -> int:
+        for k in range(chunk):
+            if not env.agents:
+                env.reset(seed=int(rng.integers(1 << 30)))
+            actions = {a: pools[a][(k * 7 + i) % 256] for i, a in enumerate(env.agents)}
+            env.step(actions)
+            if render:
+                env.render()
+        return chunk
+
+    rate = timed(run, budget)
+    env.close()
+    return rate
+
+
+def mpe2_env(render: bool) -> Callable[[], object] | None:
+    try:
+        from mpe2 import simple_tag_v3
+    except ImportError:
+        return None
+    return lambda: simple_tag_v3.parallel_env(render_mode="rgb_array" if render else None, max_cycles=10**9)
+
+
+def ours_env(pursuer_obs: str, camera: str = "conventional", render: bool = False) -> Callable[[], object]:
+    from pursuit_env.envs import parallel_env
+
+    return lambda: parallel_env(pursuer_obs=pursuer_obs, camera=camera, render_mode="rgb_array" if render else None)
+
+
+def vector_rate(n: int, learner: str, budget: float) -> float:
+    """Game-steps per second of the native vector env (random actions for the learner)."""
+    from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
+
+    env = EvaderVectorEnv(n) if learner == "evader" else PursuerVectorEnv(n)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    rate = batched_rate(env.step, [env.action_space.sample() for _ in range(8)], n, budget)
+    env.close()
+    return rate
+
+
+def batched_rate(step: Callable[[object], object], actions: list, n: int, budget: float) -> float:
+    """Game-steps per second of ``step`` on batches of ``n`` games, cycling through pre-drawn ``actions``."""
+    k = [0]
+
+    def run() -> int:
+        steps = max(1, 2_000 // n)
+        for _ in range(steps):
+            step(actions[k[0] % len(actions)])
+            k[0] += 1
+        return steps * n
+
+    return timed(run, budget)
+
+
+class NumpyFloor:
+    """The same game step as plain batched numpy, with nothing else: feedback law (or random wheels), exact
+    DDR arc, straight evader segment, capture at the end of the step, reset of captured games."""
+
+    def __init__(self, n: int, feedback: bool, params: GameParams, dt: float = 0.01, seed: int = 0) -> None:
+        self.n, self.feedback, self.params, self.dt = n, feedback, params, dt
+        self.rng = np.random.default_rng(seed)
+        self.pose = np.zeros((n, 3))
+        self.pose[:, 2] = np.pi / 2
+        self.e = self._starts(n)
+
+    def _starts(self, m: int) -> np.ndarray:
+        r = self.rng.uniform(1.05, 5.0, m)
+        a = self.rng.uniform(-np.pi, np.pi, m)
+        return np.stack([r * np.sin(a), r * np.cos(a)], -1)
+
+    def step(self, action: np.ndarray) -> None:
+        from pursuit_env.game import kinematics as kin
+        from pursuit_env.game.law import feedback_wheel_speeds
+
+        p = self.params
+        q = kin.world_to_reduced(self.pose, self.e)
+        if self.feedback:
+            u = feedback_wheel_speeds(q, p, self.dt)
+            v = action * p.v_evader
+        else:
+            u = action * p.v_pursuer
+            v = np.zeros((self.n, 2))
+        nu, om = kin.wheel_speeds_to_twist(u, p.b)
+        self.pose = kin.ddr_pose_after(self.pose, nu, om, self.dt)
+        self.e = self.e + kin.reduced_vector_to_world(self.pose[:, 2], v) * self.dt
+        d = self.e - self.pose[:, :2]
+        done = np.hypot(d[:, 0], d[:, 1]) < p.l
+        if np.any(done):
+            k = int(done.sum())
+            self.pose[done] = (0.0, 0.0, np.pi / 2)
+            self.e[done] = self._starts(k)
+
+
+def floor_rate(n: int, feedback: bool, budget: float) -> float:
+    env = NumpyFloor(n, feedback, GameParams())
+    rng = np.random.default_rng(0)
+    return batched_rate(env.step, [np.clip(rng.uniform(-1, 1, (n, 2)), -0.7, 0.7) for _ in range(8)], n, budget)
+
+
+def vmas_rate(n: int, budget: float) -> float | None:
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    torch.set_num_threads(1)
+    env = vmas.make_env("simple_tag", num_envs=n, device="cpu", continuous_actions=True, seed=0)
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    return batched_rate(
+        env.step, [[torch.rand((n, 2), generator=gen) * 2 - 1 for _ in env.agents] for _ in range(4)], n, budget
+    )
+
+
+VISUAL_STAGES = {
+    None: "detect + identify + estimate + law",
+    "fresh": "render (fresh image) + detect + identify + estimate + law",
+    "buffer": "render (frame buffer) + detect + identify + estimate + law",
+}
+"""The visual pipeline's measured stages: without rendering, rendering a fresh image per frame, or into one."""
+
+
+def visual_rate(camera: str, budget: float, render: str | None) -> float | None:
+    """Frames per second of the visual pursuer's act(image) (detect + identify + estimate + law), optionally
+    with the rendering of each frame: ``render="fresh"`` (a new image per frame, as the envs return) or
+    ``"buffer"`` (a ``FrameBuffer``: one image drawn into again and again, as a camera's frame buffer)."""
+    try:
+        from policies.visual import VisualPursuer
+    except ImportError:
+        return None
+    from pursuit_env.cameras.render import FrameBuffer
+
+    pursuer = VisualPursuer(camera=camera)
+    params = GameParams()
+    pursuer.reset(params, np.random.default_rng(0), 0.01)
+    rng = np.random.default_rng(1)
+    # A slowly moving evader in view, so that the tracker works as in a game.
+    poses = [np.array([0.0, 0.0, np.pi / 2 - 0.002 * k]) for k in range(200)]
+    evader = [np.array([1.2 + 0.003 * k, 2.2 + 0.002 * k]) for k in range(200)]
+    images = [pursuer.sensor.render(poses[k], evader[k], -2.0, rng) for k in range(200)]
+    frames = FrameBuffer(pursuer.camera)
+    sensor = pursuer.sensor
+    k = [0]
+
+    def frame(i: int) -> np.ndarray:
+        if render == "fresh":
+            return sensor.render(poses[i], evader[i], -2.0, rng)
+        if render == "buffer":
+            return frames.render(sensor.pattern, poses[i], evader[i], -2.0, noise=sensor.noise, rng=rng)
+        return images[i]
+
+    def run() -> int:
+        for _ in range(100):
+            pursuer.act(frame(k[0] % 200))
+            k[0] += 1
+        return 100
+
+    return timed(run, budget)
+
+
+def memory_per_env(make: Callable[[], object]) -> float:
+    """Bytes allocated by creating, resetting and stepping one env (tracemalloc, Python + numpy)."""
+    tracemalloc.start()
+    env = make()
+    env.reset(seed=0)
+    for _ in range(5):
+        if not env.agents:
+            env.reset(seed=1)
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+    current, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    env.close()
+    return float(current)
+
+
+def memory_vector(n: int) -> float:
+    from pursuit_env.envs.vector import EvaderVectorEnv
+
+    tracemalloc.start()
+    env = EvaderVectorEnv(n)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    current, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return float(current)
+
+
+def run(quick: bool) -> dict:
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)
+    except ImportError:  # pragma: no cover
+        pass
+    b = 1.0 if quick else 3.0
+    out: dict = {"machine": machine(), "budget_s": b, "rows": []}
+
+    def row(
+        name: str,
+        ours: float | None,
+        unit: str,
+        peer_name: str,
+        peer: float | None,
+        goal: str,
+        met: bool | None,
+        note: str = "",
+    ) -> None:
+        ratio = (ours / peer) if (ours and peer) else None
+        out["rows"].append(
+            {
+                "figure": name,
+                "ours": ours,
+                "unit": unit,
+                "peer": peer_name,
+                "peer_value": peer,
+                "ratio": ratio,
+                "goal": goal,
+                "met": met,
+                "note": note,
+            }
+        )
+        r = f"{ratio:.2f}x" if ratio else "n/a"
+        print(
+            f"  {name}: {ours:,.0f} {unit} vs {peer_name} {peer if peer is None else f'{peer:,.0f}'} -> {r}", flush=True
+        )
+
+    print("PettingZoo parallel env (one core, random actions)", flush=True)
+    mpe_plain, mpe_rgb = mpe2_env(False), mpe2_env(True)
+    mpe = parallel_rate(mpe_plain, b) if mpe_plain else None
+    mpe_r = parallel_rate(mpe_rgb, b, render=True, chunk=50) if mpe_rgb else None
+    state = parallel_rate(ours_env("state"), b)
+    row(
+        "parallel env, state obs",
+        state,
+        "steps/s",
+        "mpe2 simple_tag_v3",
+        mpe,
+        ">= 10x",
+        (state / mpe >= GOALS["parallel_state_vs_mpe2"]) if mpe else None,
+    )
+    for cam in ("conventional", "omnidirectional"):
+        img = parallel_rate(ours_env("image", cam), b)
+        met = img >= GOALS["parallel_image_steps_per_s"] and (
+            mpe_r is None or img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"]
+        )
+        row(
+            f"parallel env, image obs 640x480 ({cam})",
+            img,
+            "steps/s",
+            "mpe2 simple_tag_v3 rgb_array",
+            mpe_r,
+            ">= 3,000 steps/s and >= 5x",
+            met,
+        )
+    rgb = parallel_rate(ours_env("image", "conventional", render=True), b, render=True, chunk=50)
+    row(
+        "parallel env, image obs + rgb_array render",
+        rgb,
+        "steps/s",
+        "mpe2 simple_tag_v3 rgb_array",
+        mpe_r,
+        "(information)",
+        None,
+    )
+
+    print("Native vector env (game-steps/s)", flush=True)
+    sizes = (1, 1000, 10_000) if quick else (1, 1000, 100_000)
+    for n in sizes:
+        for learner, feedback in (("pursuer", False), ("evader", True)):
+            ours = vector_rate(n, learner, b)
+            floor = floor_rate(n, feedback, b)
+            label = "feedback pursuer in the loop" if feedback else "random actions"
+            goal = ">= 1/3 of the floor" if (feedback and n == sizes[-1]) else "(information)"
+            met = (ours / floor >= GOALS["vector_feedback_100k_vs_floor"]) if goal.startswith(">=") else None
+            row(f"vector env N={n:,}, {label}", ours, "game-steps/s", "plain numpy floor", floor, goal, met)
+        vm = vmas_rate(n, b) if n <= 100_000 else None
+        if vm is not None:
+            ours = vector_rate(n, "pursuer", b)
+            row(
+                f"vector env N={n:,}, random actions",
+                ours,
+                "game-steps/s",
+                "VMAS simple_tag",
+                vm,
+                "(information)",
+                None,
+            )
+
+    print("Visual pipeline (frames/s, 640x480)", flush=True)
+    for cam in ("conventional", "omnidirectional"):
+        for render, what in VISUAL_STAGES.items():
+            fps = visual_rate(cam, b, render)
+            if fps is None:
+                print("  policies.visual not importable: skipped", flush=True)
+                break
+            row(
+                f"visual pipeline ({cam}): {what}",
+                fps,
+                "frames/s",
+                "a real camera",
+                30.0,
+                ">= 2,000 frames/s",
+                fps >= GOALS["visual_fps"],
+            )
+
+    print("Memory", flush=True)
+    mem_state = memory_per_env(ours_env("state"))
+    mem_image = memory_per_env(ours_env("image"))
+    mem_mpe = memory_per_env(mpe_plain) if mpe_plain else None
+    row(
+        "memory per env, state obs",
+        mem_state / 1e3,
+        "kB",
+        "mpe2 simple_tag_v3",
+        (mem_mpe or 0) / 1e3 or None,
+        "(information)",
+        None,
+    )
+    row(
+        "memory per env, image obs",
+        mem_image / 1e3,
+        "kB",
+        "mpe2 simple_tag_v3",
+        (mem_mpe or 0) / 1e3 or None,
+        "(information)",
+        None,
+    )
+    n = sizes[-1]
+    mem_vec = memory_vector(n)
+    row(
+        f"memory per {n:,} vectorized games",
+        mem_vec / 1e6,
+        "MB",
+        "-",
+        None,
+        "(information)",
+        None,
+        note=f"{mem_vec / n:.0f} bytes per game",
+    )
+    return out
+
+
+def markdown(result: dict) -> str:
+    lines = [
+        f"Machine: {result['machine']}; one thread; each figure is the best of {TIMING_WINDOWS} windows of "
+        f"{result['budget_s'] / TIMING_WINDOWS:g} s after a warm-up, its peer's measured the same way in the same run "
+        "(the machine is shared: a neighbour's load only ever slows a window down).",
+        "",
+        "| figure | ours | peer | peer's | ratio | goal | met |",
+        "|---|---:|---|---:|---:|---|---|",
+    ]
+    for r in result["rows"]:
+        ours = f"{r['ours']:,.0f} {r['unit']}" if r["ours"] is not None else "n/a"
+        peer = f"{r['peer_value']:,.0f}" if r["peer_value"] is not None else "n/a"
+        ratio = f"{r['ratio']:.2f}x" if r["ratio"] is not None else "-"
+        met = {True: "yes", False: "**no**", None: "-"}[r["met"]]
+        lines.append(f"| {r['figure']} | {ours} | {r['peer']} | {peer} | {ratio} | {r['goal']} | {met} |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="pursuit-env benchmark speed", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="1 s per figure and N up to 10,000")
+    parser.add_argument("--out", type=Path, default=Path("results/speed"))
+    args = parser.parse_args(argv)
+    result = run(args.quick)
+    args.out.mkdir(parents=True, exist_ok=True)
+    table = markdown(result)
+    (args.out / "speed.md").write_text("# Speed\n\n" + table + "\n")
+    (args.out / "speed.json").write_text(json.dumps(result, indent=1))
+    print(table)
+    missed = [r for r in result["rows"] if r["met"] is False]
+    for r in missed:
+        print(
+            f"goal missed: {r['figure']}: {r['goal']} (measured {r['ours']:,.0f} {r['unit']}"
+            + (f", ratio {r['ratio']:.2f}x" if r["ratio"] else "")
+            + ")"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

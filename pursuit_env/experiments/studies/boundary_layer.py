@@ -1,0 +1,61 @@
+"""The visual pursuers' regret against the optimal evader as a function of the law's boundary layer.
+
+Plays ``VisualPursuer(camera, boundary_layer=k)`` against ``OptimalEvader`` from the league's starts (the same
+starts and seeds as ``pursuit-env benchmark league``: ``league_starts(n, seed)``, game seed ``seed + 1000 i``)
+and prints the mean and max regret (capture time - game value) per camera, width and start set: the table of
+docs/visual.md, "Boundary layer".
+
+Usage: ``pursuit-env study boundary-layer [--values 0 0.2 0.3 0.4] [--seeds 0 1 2 3] [--starts 20]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+
+from pursuit_env.experiments.league import league_starts, start_cone
+
+CAMERAS = {"conventional": "visual-conventional", "omnidirectional": "visual-omni"}
+
+
+def regret(task: tuple[str, float, tuple[float, float], int]) -> float:
+    """Capture time minus game value of one game (inf if not captured)."""
+    from policies.evaders import OptimalEvader
+    from policies.visual import VisualPursuer
+    from pursuit_env.game.simulate import simulate
+    from pursuit_env.game.value import game_value
+
+    camera, layer, start, seed = task
+    ep = simulate(VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), start, seed=seed)
+    return float(ep.capture_time - game_value(*start)) if ep.captured else math.inf
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--values", type=float, nargs="+", default=[0.0, 0.2, 0.3, 0.4])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--starts", type=int, default=20)
+    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERAS), default=list(CAMERAS))
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    args = ap.parse_args(argv)
+    print("| camera | start seed | boundary_layer (x sigma_b) | games | mean regret (s) | max regret (s) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    with ProcessPoolExecutor(args.workers) as pool:
+        for camera in args.cameras:
+            for seed in args.seeds:
+                starts = league_starts(args.starts, seed, half_angle=start_cone(CAMERAS[camera]))
+                for layer in args.values:
+                    tasks = [(camera, layer, (float(x), float(y)), seed + 1000 * i) for i, (x, y) in enumerate(starts)]
+                    r = list(pool.map(regret, tasks))
+                    print(
+                        f"| {camera} | {seed} | {layer:g} | {len(r)} | {sum(r) / len(r):+.4f} | {max(r):+.4f} |",
+                        flush=True,
+                    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

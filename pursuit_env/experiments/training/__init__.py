@@ -1,0 +1,1 @@
+"""Training: SB3 evaders and pursuers, the training report, and RLlib (the composition root)."""
