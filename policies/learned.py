@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.envs import spaces as sp
-from pursuit_env.game.simulate import validate_wheel_speeds
+from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
 
 METADATA_FORMAT = "pursuit-env-learned-policy"
@@ -220,12 +221,45 @@ class LearnedPursuer(_Learned):
         return validate_wheel_speeds(self.predict(q), self.params, "LearnedPursuer")
 
 
+class ModelEvader:
+    """An `EvaderPolicy` driven by a trained model: `predict(obs_vector) -> action in Box(-1, 1, (2,))`.
+
+    ``predict`` may be an SB3 model (its ``predict(obs, deterministic=True)`` is used) or any callable.
+    The observation is `evader_observation_vector` of the simulator's dict, so the model sees what it
+    saw in training; ``max_time`` must be the training env's.
+    """
+
+    def __init__(self, predict: Any, max_time: float = 20.0) -> None:
+        if hasattr(predict, "predict"):
+            model = predict
+
+            def _predict(obs: np.ndarray) -> np.ndarray:
+                return model.predict(obs, deterministic=True)[0]
+
+            self._predict: Callable[[np.ndarray], Any] = _predict
+        elif callable(predict):
+            self._predict = predict
+        else:
+            raise ValueError(f"ModelEvader needs a model with .predict or a callable, got {predict!r}")
+        if not (math.isfinite(max_time) and max_time > 0):
+            raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
+        self.max_time = float(max_time)
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        self.params = params
+
+    def act(self, observation: dict[str, Any]) -> np.ndarray:
+        vec = sp.evader_observation_vector(observation, self.params, self.max_time)
+        return sp.evader_action_to_velocity(self._predict(vec), self.params, "ModelEvader")
+
+
 __all__ = [
     "METADATA_FORMAT",
     "OBS_LAYOUT_VERSION",
     "PURSUER_STATE_FIELDS",
     "LearnedEvader",
     "LearnedPursuer",
+    "ModelEvader",
     "check_observation_layout",
     "check_params",
     "load_metadata",

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from policies import evaders, pursuers
+from policies.batched import BatchFeedbackPursuer, BatchRandomEvader
 
 
 def _visual(camera: str) -> Callable[[str | None], Any]:
@@ -104,3 +105,25 @@ def make_evader(spec: str) -> Any:
     if name not in EVADERS:
         raise ValueError(f"unknown evader {name!r}; choose from {sorted(EVADERS)}")
     return EVADERS[name](arg)
+
+
+BATCH_PURSUERS: dict[str, Callable[[str | None], Any]] = {"feedback": _no_arg(BatchFeedbackPursuer)}
+"""Batched pursuers for the native vector env (`pursuit_env.envs.vector.BatchPolicy`)."""
+BATCH_EVADERS: dict[str, Callable[[str | None], Any]] = {"random": _no_arg(BatchRandomEvader)}
+"""Batched evaders for the native vector env."""
+
+
+def make_batch_pursuer(spec: str) -> Any:
+    """A batched pursuer of the native vector env from its name: feedback."""
+    name, arg = _split(spec)
+    if name not in BATCH_PURSUERS:
+        raise ValueError(f"the native vector env has no batched pursuer {name!r}; choose from {sorted(BATCH_PURSUERS)}")
+    return BATCH_PURSUERS[name](arg)
+
+
+def make_batch_evader(spec: str) -> Any:
+    """A batched evader of the native vector env from its name: random."""
+    name, arg = _split(spec)
+    if name not in BATCH_EVADERS:
+        raise ValueError(f"the native vector env has no batched evader {name!r}; choose from {sorted(BATCH_EVADERS)}")
+    return BATCH_EVADERS[name](arg)

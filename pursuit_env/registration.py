@@ -1,6 +1,12 @@
-"""Registers the envs with Gymnasium (`PursuitEvasion/...-v0`) and PettingZoo 1.27's registry; idempotent."""
+"""Registers the envs with Gymnasium (`PursuitEvasion/...-v0`) and PettingZoo's registry; idempotent.
+
+Part of the composition root: the entry points here resolve the fixed opponent's name (``pursuer="feedback"``,
+``evader="model:PATH"``, ...) with `policies.registry` and hand the policy object to the core env.
+"""
 
 from __future__ import annotations
+
+from typing import Any
 
 import gymnasium
 
@@ -8,27 +14,65 @@ NAMESPACE = "PursuitEvasion"
 PARALLEL_ID = f"{NAMESPACE}/PursuitEvasion-v0"
 """PettingZoo id of the two-player game (both `pettingzoo.make("parallel", ...)` and `("aec", ...)`)."""
 
+_HERE = "pursuit_env.registration"
+
 GYMNASIUM_IDS = {
     f"{NAMESPACE}/Evader-v0": dict(
-        entry_point="pursuit_env.envs.single_agent:EvaderEnv",
-        vector_entry_point="pursuit_env.envs.vector:make_evader_vector_env",
+        entry_point=f"{_HERE}:make_evader_env",
+        vector_entry_point=f"{_HERE}:make_evader_vector_env",
         kwargs={},
     ),
     f"{NAMESPACE}/Pursuer-v0": dict(
-        entry_point="pursuit_env.envs.single_agent:PursuerEnv",
-        vector_entry_point="pursuit_env.envs.vector:make_pursuer_vector_env",
+        entry_point=f"{_HERE}:make_pursuer_env",
+        vector_entry_point=f"{_HERE}:make_pursuer_vector_env",
         kwargs={"pursuer_obs": "state"},
     ),
     f"{NAMESPACE}/PursuerImage-v0": dict(
-        entry_point="pursuit_env.envs.single_agent:PursuerEnv",
+        entry_point=f"{_HERE}:make_pursuer_env",
         kwargs={"pursuer_obs": "image"},
     ),
     f"{NAMESPACE}/PursuerBearings-v0": dict(
-        entry_point="pursuit_env.envs.single_agent:PursuerEnv",
+        entry_point=f"{_HERE}:make_pursuer_env",
         kwargs={"pursuer_obs": "bearings"},
     ),
 }
 """Gymnasium ids: the evader vs FeedbackPursuer, the pursuer (state / image / bearings obs) vs RandomEvader."""
+
+
+def _named(policy: Any, make: Any) -> Any:
+    return make(policy) if isinstance(policy, str) else policy
+
+
+def make_evader_env(pursuer: Any = "feedback", **kwargs: Any) -> Any:
+    """`EvaderEnv` against ``pursuer``: a name of `policies.registry` (default the Theorem 1 law) or a policy."""
+    from policies.registry import make_pursuer
+    from pursuit_env.envs.single_agent import EvaderEnv
+
+    return EvaderEnv(_named(pursuer, make_pursuer), **kwargs)
+
+
+def make_pursuer_env(evader: Any = "random", **kwargs: Any) -> Any:
+    """`PursuerEnv` against ``evader``: a name of `policies.registry` (default `RandomEvader`) or a policy."""
+    from policies.registry import make_evader
+    from pursuit_env.envs.single_agent import PursuerEnv
+
+    return PursuerEnv(_named(evader, make_evader), **kwargs)
+
+
+def make_evader_vector_env(num_envs: int = 1, pursuer: Any = "feedback", **kwargs: Any) -> Any:
+    """`vector_entry_point` of PursuitEvasion/Evader-v0: N evaders against a batched pursuer (by name)."""
+    from policies.registry import make_batch_pursuer
+    from pursuit_env.envs.vector import EvaderVectorEnv
+
+    return EvaderVectorEnv(num_envs, _named(pursuer, make_batch_pursuer), **kwargs)
+
+
+def make_pursuer_vector_env(num_envs: int = 1, evader: Any = "random", **kwargs: Any) -> Any:
+    """`vector_entry_point` of PursuitEvasion/Pursuer-v0: N pursuers against a batched evader (by name)."""
+    from policies.registry import make_batch_evader
+    from pursuit_env.envs.vector import PursuerVectorEnv
+
+    return PursuerVectorEnv(num_envs, _named(evader, make_batch_evader), **kwargs)
 
 
 def register_envs() -> None:

@@ -163,10 +163,10 @@ def multi_agent_config(
     trained = modules_to_train(pursuer, train)
     kwargs = env_kwargs(env_config or {})
     env = parallel_env(**kwargs)
-    if pursuer == "feedback" and env.game.pursuer_obs != "state":
+    if pursuer == "feedback" and env.world.pursuer_obs != "state":
         raise ValueError(
             f"pursuer='feedback' needs env_config pursuer_obs='state' (the law acts on the reduced state), "
-            f"got {env.game.pursuer_obs!r}"
+            f"got {env.world.pursuer_obs!r}"
         )
     for name, value in (("num_env_runners", num_env_runners), ("num_envs_per_env_runner", num_envs_per_env_runner)):
         if isinstance(value, bool) or int(value) != value or value < (0 if name == "num_env_runners" else 1):
@@ -176,12 +176,12 @@ def multi_agent_config(
     model = DefaultModelConfig(fcnet_hiddens=list(hidden), fcnet_activation="tanh", vf_share_layers=False)
     specs: dict[str, RLModuleSpec] = {EVADER_MODULE: RLModuleSpec(model_config=model)}
     if pursuer == "feedback":
-        params = env.game.params
+        params = env.world.params
         specs[PURSUER_MODULE] = RLModuleSpec(
             module_class=FeedbackPursuerRLModule,
             observation_space=env.observation_space(sp.PURSUER),
             action_space=env.action_space(sp.PURSUER),
-            model_config={"params": asdict(params), "dt": env.game.dt, "seed": 0 if seed is None else seed},
+            model_config={"params": asdict(params), "dt": env.world.dt, "seed": 0 if seed is None else seed},
         )
     else:
         specs[PURSUER_MODULE] = RLModuleSpec(model_config=model)

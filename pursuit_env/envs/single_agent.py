@@ -1,8 +1,10 @@
 """Gymnasium single-agent views of the game: the learning evader vs a fixed pursuer, and vice versa.
 
-Both run the same `PursuitGame` engine as the parallel env, with the other player a policy of `policies/`
-driven exactly as `pursuit_env.game.simulate` drives it, so a fixed start and a seed reproduce
-`simulate(pursuer, evader, start, seed=seed)`'s episode.
+Both run the same `PursuitWorld` (the one game engine) as the parallel env, with the other player a policy
+object handed in by the caller (or a factory that makes one), driven exactly as `pursuit_env.world.simulate`
+drives it, so a fixed start and a seed reproduce `simulate(pursuer, evader, start, seed=seed)`'s episode.
+Policy names such as ``"feedback"`` are resolved above the core: by the Gymnasium entry points
+(`pursuit_env.registration`) or by `policies.registry`.
 """
 
 from __future__ import annotations
@@ -14,71 +16,74 @@ import numpy as np
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
 from pursuit_env.envs import spaces as sp
-from pursuit_env.envs.pursuit_parallel import (
-    RENDER_MODES,
-    GameRendering,
-    HumanWindow,
-    PursuitGame,
-    check_render_mode,
-)
-from pursuit_env.game.simulate import validate_evader_velocity, validate_wheel_speeds
+from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
+from pursuit_env.envs.world import PursuitWorld
+from pursuit_env.game.engine import validate_evader_velocity, validate_wheel_speeds
 from pursuit_env.params import GameParams
 
 
-def _policy(policy: Any, role: str) -> Any:
-    """A policy instance, or one built from a ``policies.registry`` spec such as ``"feedback"``,
-    ``"visual-omni"``, ``"straight:1.57"`` or ``"model:PATH"``."""
-    if isinstance(policy, str):
-        from policies.registry import make_evader, make_pursuer
-
-        return make_pursuer(policy) if role == "pursuer" else make_evader(policy)
-    if not (callable(getattr(policy, "reset", None)) and callable(getattr(policy, "act", None))):
-        raise ValueError(f"{role} {policy!r} is not a policy: it needs reset(params, rng, dt) and act(observation)")
-    return policy
+def is_policy(obj: Any) -> bool:
+    """Whether ``obj`` is a policy instance: it has ``reset(params, rng, dt)`` and ``act(observation)``."""
+    return not isinstance(obj, type) and callable(getattr(obj, "reset", None)) and callable(getattr(obj, "act", None))
 
 
-class _SingleAgentEnv(GameRendering, gym.Env):
+def opponent_policy(opponent: Any, role: str) -> Any:
+    """The fixed opponent: a policy instance, or one made by calling a factory (a class or a function)."""
+    if isinstance(opponent, str):
+        raise TypeError(
+            f"{role} {opponent!r} is a name: the env takes a policy object or a factory. Resolve names with "
+            f"policies.registry.make_{role}({opponent!r}), or use gymnasium.make('PursuitEvasion/...', "
+            f"{role}={opponent!r})"
+        )
+    if is_policy(opponent):
+        return opponent
+    if callable(opponent):
+        made = opponent()
+        if is_policy(made):
+            return made
+        raise ValueError(f"{role} factory {opponent!r} returned {made!r}, which is not a policy")
+    raise ValueError(f"{role} {opponent!r} is not a policy: it needs reset(params, rng, dt) and act(observation)")
+
+
+class _SingleAgentEnv(WorldRendering, gym.Env):
     """Common parts: the engine, seeding, rendering and the step guard."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}
 
-    def _setup(self, game: PursuitGame, render_mode: str | None, render_partition: bool) -> None:
+    def _setup(self, world: PursuitWorld, render_mode: str | None, render_partition: bool) -> None:
         check_render_mode(render_mode)
-        self.game = game
-        self.game.keep_trails = render_mode is not None
+        self.world = world
+        self.world.keep_trails = render_mode is not None
         self.render_mode = render_mode
         self.render_partition = bool(render_partition)
-        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / game.dt))}
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / world.dt))}
         self._window: HumanWindow | None = None
 
     @property
     def params(self) -> GameParams:
-        return self.game.params
+        return self.world.params
 
     def _reset_game(self, seed: int | None, options: dict[str, Any] | None) -> None:
-        self.game.reset(seed, options)
-        self._np_random = self.game.rng  # `env.np_random` is the game's generator
+        self.world.reset(seed, options)
+        self._np_random = self.world.rng  # `env.np_random` is the game's generator
         self._np_random_seed = seed if seed is not None else getattr(self, "_np_random_seed", None)
 
     def _warn(self, message: str) -> None:
         gym.logger.warn(message)
 
-    def _reward(self, step: float, r_before: float) -> float:
-        """Evader's reward: the time survived plus the optional potential-based distance shaping."""
-        if self.game.shaping:
-            step += self.game.shaping * (self.game.distance() - r_before) / self.game.params.v_pursuer
-        return step
 
 
 class EvaderEnv(_SingleAgentEnv):
-    """The learning evader against a fixed pursuer (default: the paper's Theorem 1 feedback law).
+    """The learning evader against a fixed pursuer (`PursuitEvasion/Evader-v0`: the Theorem 1 feedback law).
 
     ## Description
-    The game of `PursuitEvasionEnv` (Secs. 2-4) from the evader's side: the pursuer is a policy of
-    `policies/` (`pursuer="feedback"` (FeedbackPursuer, default), `"pure-pursuit"`, `"open-loop"`, or any
-    instance). It receives what its `observation_kind` asks for, as in `simulate`: the float64 reduced state
-    for "state", the camera image for "image" (rendered with the policy's own `sensor` if it has one, else
-    with this env's camera, pattern and noise), the bearings array for "bearings".
+    The game of `PursuitEvasionEnv` (Secs. 2-4) from the evader's side: the pursuer is the policy object
+    handed in (e.g. `policies.FeedbackPursuer()`), or a factory that makes one (e.g. the class); by name
+    through `gymnasium.make("PursuitEvasion/Evader-v0", pursuer="feedback")` (the default there),
+    `"pure-pursuit"`, `"open-loop"`, `"visual-omni"`, `"model:PATH"`, ... It receives what its
+    `observation_kind` asks for, as in `simulate`: the float64 reduced state for "state", the camera image
+    for "image" (rendered with the policy's own `sensor` if it has one, else with this env's camera, pattern
+    and noise), the bearings array for "bearings".
 
     ## Action Space
     `Box(-1, 1, (2,), float32)`: the evader's velocity / Ve in the pursuer's reduced frame (x right,
@@ -108,7 +113,7 @@ class EvaderEnv(_SingleAgentEnv):
 
     def __init__(
         self,
-        pursuer: Any = "feedback",
+        pursuer: Any,
         *,
         camera: str | Camera = "conventional",
         evader_body: str = "velocity",
@@ -123,12 +128,12 @@ class EvaderEnv(_SingleAgentEnv):
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
-        self.pursuer = _policy(pursuer, "pursuer")
+        self.pursuer = opponent_policy(pursuer, "pursuer")
         kind = getattr(self.pursuer, "observation_kind", "state")
         if kind not in sp.PURSUER_OBS_KINDS:
             raise ValueError(f"pursuer.observation_kind must be one of {sp.PURSUER_OBS_KINDS}, got {kind!r}")
         sensor = getattr(self.pursuer, "sensor", None) if kind == "image" else None
-        game = PursuitGame(
+        world = PursuitWorld(
             pursuer_obs=kind,
             camera=getattr(sensor, "camera", camera),
             evader_body=evader_body,
@@ -142,41 +147,42 @@ class EvaderEnv(_SingleAgentEnv):
             shaping=shaping,
         )
         if sensor is not None:
-            game.sensor = sensor
-        self._setup(game, render_mode, render_partition)
-        self.observation_space = game.evader_observation_space()
+            world.sensor = sensor
+        self._setup(world, render_mode, render_partition)
+        self.observation_space = world.evader_observation_space()
         self.action_space = sp.evader_action_space()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         self._reset_game(seed, options)
-        self.pursuer.reset(self.game.params, self.game.p_rng, self.game.dt)
+        self.pursuer.reset(self.world.params, self.world.p_rng, self.world.dt)
         if self.render_mode == "human":
             self.render()
-        return self.game.evader_vector(), self.game.info()
+        return self.world.evader_vector(), self.world.info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        game = self.game
-        game.check_can_step()
-        v = sp.evader_action_to_velocity(action, game.params, sp.EVADER)
-        if game.pursuer_obs == "state":
-            pursuer_obs: Any = np.array(game.q)
+        world = self.world
+        world.check_can_step()
+        v = sp.evader_action_to_velocity(action, world.params, sp.EVADER)
+        if world.pursuer_obs == "state":
+            pursuer_obs: Any = np.array(world.q)
         else:
-            pursuer_obs = game.pursuer_observation()
-        u = validate_wheel_speeds(self.pursuer.act(pursuer_obs), game.params, "pursuer policy")
-        r_before = game.distance() if game.shaping else 0.0
-        reward = self._reward(game.step(u, v), r_before)
+            pursuer_obs = world.pursuer_observation()
+        u = validate_wheel_speeds(self.pursuer.act(pursuer_obs), world.params, "pursuer policy")
+        r_before = world.distance() if world.shaping else 0.0
+        reward = world.evader_reward(world.step(u, v), r_before)
         if self.render_mode == "human":
             self.render()
-        return game.evader_vector(), reward, game.captured, game.truncated, game.info()
+        return world.evader_vector(), reward, world.captured, world.truncated, world.info()
 
 
 class PursuerEnv(_SingleAgentEnv):
-    """The learning pursuer against a fixed evader (default: the unpredictable RandomEvader).
+    """The learning pursuer against a fixed evader (`PursuitEvasion/Pursuer-v0`: the unpredictable RandomEvader).
 
     ## Description
-    The game of `PursuitEvasionEnv` (Secs. 2-4) from the pursuer's side, the evader being a policy of
-    `policies/` (`evader="random"` (RandomEvader, default), `"optimal"` (Isaacs' optimal evader),
-    `"straight"`, or any instance) acting on `simulate`'s evader dict.
+    The game of `PursuitEvasionEnv` (Secs. 2-4) from the pursuer's side, the evader being the policy object
+    handed in (e.g. `policies.RandomEvader()`) or a factory that makes one, acting on `simulate`'s evader
+    dict; by name through `gymnasium.make("PursuitEvasion/Pursuer-v0", evader="optimal")` (default
+    `"random"`), `"straight:HEADING"`, `"model:PATH"`, ...
 
     ## Action Space
     `Box([-Vp, -Vp], [Vp, Vp], float32)`: wheel speeds (u1, u2) = (left, right) (Eq. 3), clipped to
@@ -204,7 +210,7 @@ class PursuerEnv(_SingleAgentEnv):
 
     def __init__(
         self,
-        evader: Any = "random",
+        evader: Any,
         *,
         pursuer_obs: str = "state",
         camera: str | Camera = "conventional",
@@ -220,8 +226,8 @@ class PursuerEnv(_SingleAgentEnv):
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
-        self.evader = _policy(evader, "evader")
-        game = PursuitGame(
+        self.evader = opponent_policy(evader, "evader")
+        world = PursuitWorld(
             pursuer_obs=pursuer_obs,
             camera=camera,
             evader_body=evader_body,
@@ -234,29 +240,29 @@ class PursuerEnv(_SingleAgentEnv):
             start_radius_max=start_radius_max,
             shaping=shaping,
         )
-        self._setup(game, render_mode, render_partition)
-        self.observation_space = game.pursuer_observation_space()
-        self.action_space = sp.pursuer_action_space(game.params)
+        self._setup(world, render_mode, render_partition)
+        self.observation_space = world.pursuer_observation_space()
+        self.action_space = sp.pursuer_action_space(world.params)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         self._reset_game(seed, options)
-        self.evader.reset(self.game.params, self.game.e_rng, self.game.dt)
-        obs = self.game.pursuer_observation()
+        self.evader.reset(self.world.params, self.world.e_rng, self.world.dt)
+        obs = self.world.pursuer_observation()
         if self.render_mode == "human":
             self.render()
-        return obs, self.game.info()
+        return obs, self.world.info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        game = self.game
-        game.check_can_step()
-        u = validate_wheel_speeds(action, game.params, sp.PURSUER)
-        v = validate_evader_velocity(self.evader.act(game.evader_policy_observation()), game.params, "evader policy")
-        r_before = game.distance() if game.shaping else 0.0
-        reward = -self._reward(game.step(u, v), r_before)
-        obs = game.pursuer_observation()
+        world = self.world
+        world.check_can_step()
+        u = validate_wheel_speeds(action, world.params, sp.PURSUER)
+        v = validate_evader_velocity(self.evader.act(world.evader_policy_observation()), world.params, "evader policy")
+        r_before = world.distance() if world.shaping else 0.0
+        reward = -world.evader_reward(world.step(u, v), r_before)
+        obs = world.pursuer_observation()
         if self.render_mode == "human":
             self.render()
-        return obs, reward, game.captured, game.truncated, game.info()
+        return obs, reward, world.captured, world.truncated, world.info()
 
 
 __all__ = ["EvaderEnv", "PursuerEnv"]

@@ -8,7 +8,6 @@ exactly the same numbers.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +21,12 @@ from pursuit_env.params import GameParams
 PURSUER = "pursuer_0"
 EVADER = "evader_0"
 AGENTS = (PURSUER, EVADER)
+
+
+def opponent_role(learner: str) -> str:
+    """The fixed opponent's role ("pursuer" or "evader") in an env where ``learner`` (an agent id) learns."""
+    return "pursuer" if learner == EVADER else "evader"
+
 
 PURSUER_OBS_KINDS = ("image", "state", "bearings")
 
@@ -176,7 +181,7 @@ def bearings_from_observation(obs: np.ndarray) -> np.ndarray:
     return np.where(a[:, 2] > 0.5, np.arctan2(a[:, 0], a[:, 1]), np.nan)
 
 
-# --- a trained evader as a scripted policy ----------------------------------------------------------------
+# --- evader actions ----------------------------------------------------------------------------------------
 
 
 def evader_action_to_velocity(action: Any, params: GameParams, who: str = EVADER) -> np.ndarray:
@@ -197,43 +202,10 @@ def evader_action_to_velocity(action: Any, params: GameParams, who: str = EVADER
     return np.array([vx, vy])
 
 
-class ModelEvader:
-    """An `EvaderPolicy` driven by a trained model: `predict(obs_vector) -> action in Box(-1, 1, (2,))`.
-
-    ``predict`` may be an SB3 model (its ``predict(obs, deterministic=True)`` is used) or any callable.
-    The observation is `evader_observation_vector` of the simulator's dict, so the model sees what it
-    saw in training; ``max_time`` must be the training env's.
-    """
-
-    def __init__(self, predict: Any, max_time: float = 20.0) -> None:
-        if hasattr(predict, "predict"):
-            model = predict
-
-            def _predict(obs: np.ndarray) -> np.ndarray:
-                return model.predict(obs, deterministic=True)[0]
-
-            self._predict: Callable[[np.ndarray], Any] = _predict
-        elif callable(predict):
-            self._predict = predict
-        else:
-            raise ValueError(f"ModelEvader needs a model with .predict or a callable, got {predict!r}")
-        if not (math.isfinite(max_time) and max_time > 0):
-            raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
-        self.max_time = float(max_time)
-
-    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
-        self.params = params
-
-    def act(self, observation: dict[str, Any]) -> np.ndarray:
-        vec = evader_observation_vector(observation, self.params, self.max_time)
-        return evader_action_to_velocity(self._predict(vec), self.params, "ModelEvader")
-
-
 __all__ = [
     "AGENTS",
     "EVADER",
     "EVADER_OBS_FIELDS",
-    "ModelEvader",
     "PURSUER",
     "PURSUER_OBS_KINDS",
     "RegionConstants",

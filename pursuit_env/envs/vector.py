@@ -1,27 +1,60 @@
 """Native vectorized envs: N state-observation games stepped at once as numpy arrays (Secs. 2-3).
 
-`EvaderVectorEnv` is the `vector_entry_point` of `PursuitEvasion/Evader-v0`: N learning evaders against
-the Theorem 1 feedback pursuer, vectorized through `policies.pursuers.feedback_wheel_speeds`.
-`PursuerVectorEnv` (for `PursuitEvasion/Pursuer-v0`) is N learning pursuers against a vectorized copy of
-`RandomEvader`. The physics is `simulate`'s (exact zero-order-hold arcs, capture at its exact time via
-`kinematics.first_capture_time`), on arrays.
+The engine is `pursuit_env.game.engine.BatchGame`, `Game`'s step batched over N games. The fixed opponent is
+a *batched policy* handed in by the caller (`BatchPolicy`: it acts on all N games at once), e.g.
+`policies.batched.BatchFeedbackPursuer` (the Theorem 1 law) or `BatchRandomEvader`; the Gymnasium
+`vector_entry_point`s of `PursuitEvasion/Evader-v0` and `Pursuer-v0` (`pursuit_env.registration`) resolve
+the opponent's name.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from pursuit_env.envs import spaces as sp
-from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
-from pursuit_env.game.law import feedback_wheel_speeds
-from pursuit_env.game.simulate import parse_start
+from pursuit_env.game.engine import BatchGame, parse_start
 from pursuit_env.params import GameParams
+
+
+@runtime_checkable
+class BatchPolicy(Protocol):
+    """A fixed opponent of N games at once: wheel speeds (pursuer) or reduced-frame velocities (evader), (N, 2).
+
+    ``reset`` gets the env's one Generator at every env reset (draw from it, in order, for the stream to be
+    reproducible), ``reset_games`` is called for the games that start anew, and ``act`` reads the games'
+    arrays (`BatchGame`: ``q``, ``region``, ``pose``, ``t``, ``last_u``) without modifying them.
+    """
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float, num_games: int) -> None: ...
+
+    def reset_games(self, idx: np.ndarray) -> None: ...
+
+    def act(self, games: BatchGame) -> np.ndarray: ...
+
+
+def batch_opponent(opponent: Any, role: str) -> BatchPolicy:
+    """The batched opponent: an instance, or one made by calling a factory (a class or a function)."""
+    if isinstance(opponent, str):
+        raise TypeError(
+            f"{role} {opponent!r} is a name: the vector env takes a batched policy or a factory. Resolve names "
+            f"with policies.registry.make_batch_{role}({opponent!r}), or use gymnasium.make_vec("
+            f"'PursuitEvasion/...', {role}={opponent!r})"
+        )
+    made = opponent if isinstance(opponent, BatchPolicy) and not isinstance(opponent, type) else None
+    if made is None and callable(opponent):
+        made = opponent()
+    if not isinstance(made, BatchPolicy) or isinstance(made, type):
+        raise ValueError(
+            f"{role} {opponent!r} is not a batched policy: it needs reset(params, rng, dt, num_games), "
+            "reset_games(idx) and act(games)"
+        )
+    return made
 
 
 def evader_vectors(
@@ -54,6 +87,7 @@ class _GameVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int,
+        opponent: Any,
         *,
         params: GameParams | None,
         dt: float,
@@ -67,8 +101,8 @@ class _GameVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError(f"the native vector env does not render (render_mode must be None), got {render_mode!r}")
-        self.params = params if params is not None else GameParams()
-        if not isinstance(self.params, GameParams):
+        params = params if params is not None else GameParams()
+        if not isinstance(params, GameParams):
             raise ValueError(f"params must be a GameParams, got {params!r}")
         if isinstance(dt, bool) or not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
@@ -76,9 +110,12 @@ class _GameVectorEnv(VectorEnv):
             raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
         if not (math.isfinite(shaping) and shaping >= 0):
             raise ValueError(f"shaping must be a non-negative finite weight, got {shaping!r}")
+        self.opponent = batch_opponent(opponent, sp.opponent_role(self.learner))
         self.num_envs = int(num_envs)
-        self.dt = float(dt)
-        self.max_time = float(max_time)
+        self.games = BatchGame(self.num_envs, params, dt, max_time)
+        self.params = params
+        self.dt = self.games.dt
+        self.max_time = self.games.max_time
         self.shaping = float(shaping)
         self.render_mode = None
         self.start = None if start is None else parse_start(start, self.params)
@@ -88,19 +125,19 @@ class _GameVectorEnv(VectorEnv):
         self.start_radius_max = float(start_radius_max)
         if self.start is not None:
             self.start_radius_max = max(self.start_radius_max, float(np.hypot(*self.start)))
-        self.n_max = int(np.ceil(self.max_time / self.dt - 1e-9))
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.rng: np.random.Generator | None = None
-        N = self.num_envs
-        self.pose = np.zeros((N, 3))
-        self.evader = np.zeros((N, 2))
-        self.q = np.zeros((N, 2))
-        self.t = np.zeros(N)
-        self.k = np.zeros(N, dtype=np.int64)
-        self.last_u = np.zeros((N, 2))
-        self.region = np.zeros(N, dtype=np.int8)
-        self._autoreset = np.zeros(N, dtype=bool)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._started = False
+
+    # The games' arrays, read-only views for callers (tests, adapters).
+    @property
+    def q(self) -> np.ndarray:
+        return self.games.q
+
+    @property
+    def last_u(self) -> np.ndarray:
+        return self.games.last_u
 
     @property
     def np_random(self) -> np.random.Generator:
@@ -119,19 +156,8 @@ class _GameVectorEnv(VectorEnv):
         return np.stack([r * np.sin(phi), r * np.cos(phi)], axis=-1)
 
     def _reset_games(self, idx: np.ndarray, override: np.ndarray | None = None) -> None:
-        n = len(idx)
-        q0 = self._starts(n, override)
-        self.pose[idx] = (0.0, 0.0, np.pi / 2)
-        self.evader[idx] = q0
-        self.q[idx] = kin.world_to_reduced(self.pose[idx], q0)
-        self.region[idx] = partition.classify(self.q[idx], self.params)
-        self.t[idx] = 0.0
-        self.k[idx] = 0
-        self.last_u[idx] = 0.0
-        self._reset_opponent(idx)
-
-    def _reset_opponent(self, idx: np.ndarray) -> None:
-        pass
+        self.games.reset_games(idx, self._starts(len(idx), override))
+        self.opponent.reset_games(idx)
 
     def reset_games(self, idx: np.ndarray) -> np.ndarray:
         """Reset the games `idx` now (for a same-step autoreset adapter, e.g. SB3's VecEnv) and return
@@ -165,6 +191,7 @@ class _GameVectorEnv(VectorEnv):
         elif self.rng is None:
             self.rng = np.random.default_rng()
         override = self._parse_override(options)
+        self.opponent.reset(self.params, self.rng, self.dt, self.num_envs)
         self._reset_games(np.arange(self.num_envs), override)
         self._autoreset[:] = False
         self._started = True
@@ -196,41 +223,14 @@ class _GameVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("step() called before reset(): call reset() first")
         a = self._actions(actions)
-        params = self.params
+        games = self.games
         resetting = self._autoreset
         u, v_red = self._controls(a)
-        v_world = kin.reduced_vector_to_world(self.pose[:, 2], v_red)
-        nu, omega = kin.wheel_speeds_to_twist(u, params.b)
-        duration = np.minimum(self.dt, self.max_time - self.t)
-        d0 = np.hypot(self.evader[:, 0] - self.pose[:, 0], self.evader[:, 1] - self.pose[:, 1])
-        speed = np.abs(nu) + np.hypot(v_world[:, 0], v_world[:, 1])
-        step = duration.copy()
-        captured = np.zeros(self.num_envs, dtype=bool)
-        near = np.flatnonzero(~resetting & (d0 - speed * duration <= params.l * (1.0 + 1e-9)))
-        if near.size:
-            # first_capture_time takes one step length: group the near games by theirs (dt, or the remainder).
-            for d in np.unique(duration[near]):
-                g = near[duration[near] == d]
-                tc = kin.first_capture_time(
-                    self.pose[g], nu[g], omega[g], self.evader[g], v_world[g], float(d), params.l
-                )
-                hit = np.isfinite(tc)
-                step[g[hit]] = tc[hit]
-                captured[g[hit]] = True
-        r_before = d0
-        self.pose = kin.ddr_pose_after(self.pose, nu, omega, step)
-        self.evader = self.evader + v_world * step[:, None]
-        self.t = self.t + step
-        self.k += 1
-        self.last_u = u
-        self.q = kin.world_to_reduced(self.pose, self.evader)
-        self.region = partition.classify(self.q, params)
-        self.region[captured] = partition.REGION_CAPTURED  # r may round a hair above l at the crossing
-        truncated = ~captured & (self.k >= self.n_max)
-        reward = step
+        r_before = np.hypot(games.q[:, 0], games.q[:, 1]) if self.shaping else None
+        reward, captured, truncated = games.advance(u, v_red, ~resetting)
         if self.shaping:
-            reward = reward + self.shaping * (np.hypot(self.q[:, 0], self.q[:, 1]) - r_before) / params.v_pursuer
-        capture_time = np.where(captured, self.t, np.nan)
+            reward = reward + self.shaping * (np.hypot(games.q[:, 0], games.q[:, 1]) - r_before) / self.params.v_pursuer
+        capture_time = np.where(captured, games.t, np.nan)
         if np.any(resetting):
             idx = np.flatnonzero(resetting)
             self._reset_games(idx)
@@ -246,12 +246,13 @@ class _GameVectorEnv(VectorEnv):
 
     def _infos(self, ended: np.ndarray, capture_time: np.ndarray) -> dict[str, Any]:
         every = np.ones(self.num_envs, dtype=bool)
+        games = self.games
         return {
-            "reduced_state": self.q.copy(),
+            "reduced_state": games.q.copy(),
             "_reduced_state": every,
-            "region": self.region.copy(),
+            "region": games.region.copy(),
             "_region": every.copy(),
-            "time": self.t.copy(),
+            "time": games.t.copy(),
             "_time": every.copy(),
             "capture_time": np.where(ended, capture_time, np.nan),
             "_capture_time": ended.copy(),
@@ -262,12 +263,18 @@ class _GameVectorEnv(VectorEnv):
 
 
 class EvaderVectorEnv(_GameVectorEnv):
-    """N learning evaders against the Theorem 1 feedback pursuer, as arrays (vector `PursuitEvasion/Evader-v0`).
+    """N learning evaders against a fixed batched pursuer, as arrays (vector `PursuitEvasion/Evader-v0`).
 
     ## Spaces
     `single_observation_space` and `single_action_space` are `EvaderEnv`'s: the (9,) float32 vector of
     `spaces.EVADER_OBS_FIELDS`, and Box(-1, 1, (2,)) (velocity / Ve in the reduced frame, clipped to the
     unit disc). Observations (N, 9), actions (N, 2), rewards (N,) = the time survived in the step.
+
+    ## Opponent
+    `pursuer`: a `BatchPolicy` (or a factory) returning wheel speeds (N, 2), clipped to [-Vp, Vp]; the
+    registered id plays `policies.batched.BatchFeedbackPursuer` (Theorem 1; its dispersal-surface coin flips
+    come from the env's one Generator), so episodes follow the same distribution as EvaderEnv's but not the
+    same random stream.
 
     ## Autoreset
     `AutoresetMode.NEXT_STEP`: when game i terminates (capture) or truncates (max_time) at step t, the
@@ -280,8 +287,6 @@ class EvaderVectorEnv(_GameVectorEnv):
     `_capture_time` (True where the game ended at this step), Gymnasium's vector info convention.
 
     ## Differences from EvaderEnv
-    The pursuer is the vectorized feedback law (its dispersal-surface coin flips come from the env's one
-    Generator), so episodes follow the same distribution as EvaderEnv's but not the same random stream.
     There is no camera, so no evader body heading and no rendering.
     """
 
@@ -289,9 +294,9 @@ class EvaderVectorEnv(_GameVectorEnv):
 
     def __init__(
         self,
-        num_envs: int = 1,
+        num_envs: int,
+        pursuer: Any,
         *,
-        pursuer: str = "feedback",
         params: GameParams | None = None,
         dt: float = 0.01,
         max_time: float = 20.0,
@@ -300,10 +305,9 @@ class EvaderVectorEnv(_GameVectorEnv):
         shaping: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
-        if pursuer != "feedback":
-            raise ValueError(f"the native vector env plays only the 'feedback' pursuer, got {pursuer!r}")
         super().__init__(
             num_envs,
+            pursuer,
             params=params,
             dt=dt,
             max_time=max_time,
@@ -317,33 +321,29 @@ class EvaderVectorEnv(_GameVectorEnv):
         )
 
     def _controls(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q = self.q
-        sign: np.ndarray | float = 1.0
-        on_ds = q[:, 1] == 0.0
-        if np.any(on_ds):  # FeedbackPursuer's coin flip on the dispersal surface
-            sign = np.ones(self.num_envs)
-            sign[on_ds] = np.where(self.rng.random(int(on_ds.sum())) < 0.5, 1.0, -1.0)
-        u = feedback_wheel_speeds(q, self.params, self.dt, sign)
-        ve = self.params.v_evader
+        vp, ve = self.params.v_pursuer, self.params.v_evader
+        u = np.clip(self.opponent.act(self.games), -vp, vp)
         v = a * ve
         n = np.hypot(v[:, 0], v[:, 1])
         v = np.where((n > ve)[:, None], v * (ve / np.where(n > 0, n, 1.0))[:, None], v)
         return u, v
 
     def _observations(self) -> np.ndarray:
-        return evader_vectors(self.q, self.last_u, self.t, self.region, self.params, self.max_time)
+        g = self.games
+        return evader_vectors(g.q, g.last_u, g.t, g.region, self.params, self.max_time)
 
 
 class PursuerVectorEnv(_GameVectorEnv):
-    """N learning pursuers (state observations) against a vectorized RandomEvader (vector `Pursuer-v0`).
+    """N learning pursuers (state observations) against a fixed batched evader (vector `Pursuer-v0`).
 
     ## Spaces
     `PursuerEnv(pursuer_obs="state")`'s: observations (N, 2) float32 reduced states, actions (N, 2) wheel
     speeds in [-Vp, Vp] (clipped), rewards (N,) = minus the time elapsed in the step.
 
     ## Opponent
-    `RandomEvader`'s law on arrays: piecewise-constant world velocities, each segment U(0.3, 1.5) s long
-    with a uniform heading and speed U(0.3, 1) Ve, drawn from the env's one Generator.
+    `evader`: a `BatchPolicy` (or a factory) returning reduced-frame velocities (N, 2), clipped to the disc
+    of radius Ve; the registered id plays `policies.batched.BatchRandomEvader` (`RandomEvader`'s law on
+    arrays, drawn from the env's one Generator).
 
     ## Autoreset and Info
     As `EvaderVectorEnv` (NEXT_STEP).
@@ -353,9 +353,9 @@ class PursuerVectorEnv(_GameVectorEnv):
 
     def __init__(
         self,
-        num_envs: int = 1,
+        num_envs: int,
+        evader: Any,
         *,
-        evader: str = "random",
         pursuer_obs: str = "state",
         params: GameParams | None = None,
         dt: float = 0.01,
@@ -365,12 +365,11 @@ class PursuerVectorEnv(_GameVectorEnv):
         shaping: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
-        if evader != "random":
-            raise ValueError(f"the native vector env plays only the 'random' evader, got {evader!r}")
         if pursuer_obs != "state":
             raise ValueError(f"the native vector env has state observations only, got pursuer_obs={pursuer_obs!r}")
         super().__init__(
             num_envs,
+            evader,
             params=params,
             dt=dt,
             max_time=max_time,
@@ -383,34 +382,16 @@ class PursuerVectorEnv(_GameVectorEnv):
             sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max),
             sp.pursuer_action_space(self.params),
         )
-        self._until = np.full(self.num_envs, -1.0)
-        self._velocity = np.zeros((self.num_envs, 2))
-
-    def _reset_opponent(self, idx: np.ndarray) -> None:
-        self._until[idx] = -1.0
-        self._velocity[idx] = 0.0
 
     def _controls(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        vp = self.params.v_pursuer
+        vp, ve = self.params.v_pursuer, self.params.v_evader
         u = np.clip(a, -vp, vp)
-        renew = np.flatnonzero(self.t >= self._until)
-        if renew.size:
-            n = renew.size
-            self._until[renew] = self.t[renew] + self.rng.uniform(0.3, 1.5, n)
-            heading = self.rng.uniform(-np.pi, np.pi, n)
-            speed = self.params.v_evader * self.rng.uniform(0.3, 1.0, n)
-            self._velocity[renew] = speed[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-        return u, kin.world_vector_to_reduced(self.pose[:, 2], self._velocity)
+        v = self.opponent.act(self.games)
+        n = np.hypot(v[:, 0], v[:, 1])
+        over = n > ve * (1.0 + 1e-12)
+        if np.any(over):
+            v = np.where(over[:, None], v * (ve / np.where(over, n, 1.0))[:, None], v)
+        return u, v
 
     def _observations(self) -> np.ndarray:
-        return self.q.astype(np.float32)
-
-
-def make_evader_vector_env(num_envs: int = 1, **kwargs: Any) -> EvaderVectorEnv:
-    """`vector_entry_point` of PursuitEvasion/Evader-v0."""
-    return EvaderVectorEnv(num_envs, **kwargs)
-
-
-def make_pursuer_vector_env(num_envs: int = 1, **kwargs: Any) -> PursuerVectorEnv:
-    """`vector_entry_point` of PursuitEvasion/Pursuer-v0."""
-    return PursuerVectorEnv(num_envs, **kwargs)
+        return self.games.q.astype(np.float32)

@@ -15,10 +15,8 @@ from pursuit_env.cameras import ImageNoise, MarkerSensor, PinholeCamera
 from pursuit_env.cameras.render import marker_radii_px
 from pursuit_env.envs import EpisodeEndedError, env, parallel_env
 from pursuit_env.envs import spaces as sp
-from pursuit_env.envs.pursuit_parallel import world_to_reduced_floats, zoh_step
-from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
-from pursuit_env.game.simulate import evader_observation
+from pursuit_env.game.engine import evader_observation
 from pursuit_env.params import GameParams
 
 P, E = sp.PURSUER, sp.EVADER
@@ -96,38 +94,6 @@ def test_many_step_determinism_bit_for_bit(pursuer_obs: str) -> None:
 # --- physics, rewards and info ------------------------------------------------------------------------------
 
 
-def test_zoh_step_matches_kinematics() -> None:
-    params = GameParams()
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        pose = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-10, 10))
-        e = (pose[0] + rng.uniform(2, 4), pose[1] + rng.uniform(-4, 4))
-        u = tuple(rng.uniform(-1, 1, 2))
-        if rng.random() < 0.2:
-            u = (u[0], u[0])  # straight: omega = 0 exactly
-        v = tuple(0.5 * rng.uniform(-0.7, 0.7, 2))
-        new_pose, new_e, vw, step, captured = zoh_step(pose, e, u, v, 0.01, params)
-        nu, omega = kin.wheel_speeds_to_twist(np.array(u), params.b)
-        np.testing.assert_allclose(new_pose, kin.ddr_pose_after(np.array(pose), nu, omega, 0.01), rtol=0, atol=1e-13)
-        vw_ref = kin.reduced_vector_to_world(pose[2], np.array(v))
-        np.testing.assert_allclose(vw, vw_ref, atol=1e-15)
-        np.testing.assert_allclose(new_e, np.array(e) + vw_ref * 0.01, atol=1e-13)
-        np.testing.assert_allclose(
-            world_to_reduced_floats(pose, e), kin.world_to_reduced(np.array(pose), e), atol=1e-13
-        )
-        assert step == 0.01 and not captured
-
-
-def test_zoh_step_stops_at_the_exact_capture() -> None:
-    params = GameParams()
-    # Evader dead ahead at 1.005 m, both driving at each other: closing speed 1.5 m/s.
-    pose, e = (0.0, 0.0, math.pi / 2), (0.0, 1.005)
-    new_pose, new_e, _, step, captured = zoh_step(pose, e, (1.0, 1.0), (0.0, -0.5), 0.01, params)
-    assert captured
-    assert step == pytest.approx(0.005 / 1.5, abs=1e-12)
-    assert math.hypot(new_e[0] - new_pose[0], new_e[1] - new_pose[1]) == pytest.approx(1.0, abs=1e-12)
-
-
 def test_region_code_matches_partition_classify() -> None:
     for params in (GameParams(), GameParams(v_pursuer=1.0, v_evader=0.8, b=0.5, l=1.5)):
         k = sp.RegionConstants.of(params)
@@ -165,7 +131,7 @@ def test_rewards_are_zero_sum_and_sum_to_the_capture_time() -> None:
     assert term[P] and term[E] and not trunc[E]
     assert infos[E]["captured"] and infos[E]["region"] == "captured"
     assert total[E] == pytest.approx(infos[E]["capture_time"], abs=1e-12)
-    assert total[E] < steps * penv.game.dt  # the last step was cut at the crossing
+    assert total[E] < steps * penv.world.dt  # the last step was cut at the crossing
     assert np.hypot(*infos[E]["reduced_state"]) == pytest.approx(penv.params.l, abs=1e-9)
 
 
@@ -216,8 +182,8 @@ def test_observations_match_the_state_and_stay_in_their_spaces() -> None:
         np.testing.assert_allclose(
             obs[E][5:7],
             [
-                0.5 * (act[P][0] + act[P][1]) if penv.game.k else 0.0,
-                0.5 * (act[P][1] - act[P][0]) if penv.game.k else 0.0,
+                0.5 * (act[P][0] + act[P][1]) if penv.world.k else 0.0,
+                0.5 * (act[P][1] - act[P][0]) if penv.world.k else 0.0,
             ],
             atol=1e-6,
         )
@@ -230,8 +196,8 @@ def test_evader_velocity_is_reduced_frame_and_clipped_to_the_disc() -> None:
     _, _, _, _, infos = penv.step({P: np.zeros(2), E: np.array([1.0, 1.0])})
     d = infos[E]["reduced_state"] - np.array([0.0, 3.0])
     np.testing.assert_allclose(d, 0.5 * 0.01 * np.array([1, 1]) / np.sqrt(2), atol=1e-15)
-    pose = penv.game.pose
-    np.testing.assert_allclose(penv.game.evader, (0.5 * 0.01 / np.sqrt(2), 3.0 + 0.5 * 0.01 / np.sqrt(2)))
+    pose = penv.world.pose
+    np.testing.assert_allclose(penv.world.evader, (0.5 * 0.01 / np.sqrt(2), 3.0 + 0.5 * 0.01 / np.sqrt(2)))
     assert pose == (0.0, 0.0, math.pi / 2)
 
 
@@ -330,7 +296,7 @@ def test_random_starts_cover_the_annulus() -> None:
 def test_image_observation_is_the_camera_image() -> None:
     penv = parallel_env(pursuer_obs="image", start=(0.3, 3.0))
     obs, _ = penv.reset(seed=0)
-    g = penv.game
+    g = penv.world
     ref = MarkerSensor(g.camera, g.pattern).render(g.pose, g.evader, g.heading, None)
     assert obs[P].shape == (480, 640, 3) and obs[P].dtype == np.uint8
     np.testing.assert_array_equal(obs[P], ref)
@@ -341,7 +307,7 @@ def test_image_observation_is_the_camera_image() -> None:
 def test_bearings_observation_matches_the_true_bearings(camera: str) -> None:
     penv = parallel_env(pursuer_obs="bearings", camera=camera, start=(-0.8, 3.0), evader_body="fixed")
     obs, _ = penv.reset(seed=0)
-    g = penv.game
+    g = penv.world
     for _ in range(20):
         obs, *_ = penv.step({P: np.array([0.3, 0.5]), E: np.array([0.5, 0.2])})
         pts = g.camera.to_camera_frame(g.pattern.world_points(*g.evader, g.heading), np.array(g.pose))
@@ -410,7 +376,7 @@ def test_policy_observation_is_simulates_dict() -> None:
     penv = parallel_env(pursuer_obs="state", start=(1.0, 2.0))
     penv.reset(seed=0)
     penv.step({P: np.array([0.2, 0.9]), E: np.array([0.1, -0.3])})
-    g = penv.game
+    g = penv.world
     d = penv.policy_observation(E)
     ref = evader_observation(np.array(g.pose), np.array(g.evader), g.t, np.array([0.2, 0.9]), g.dt)
     assert d.keys() == ref.keys()

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import render_test
 
+from policies import FeedbackPursuer
 from pursuit_env.cameras import MarkerPattern, PinholeCamera
 from pursuit_env.envs import env, parallel_env
 from pursuit_env.envs.single_agent import EvaderEnv
@@ -98,7 +99,7 @@ def test_pettingzoo_render_test() -> None:
 
 @pytest.mark.skipif(bool(os.environ.get("DISPLAY")), reason="checks the no-display fallback")
 def test_human_mode_without_display_warns_once_and_returns_none() -> None:
-    e = EvaderEnv(render_mode="human")
+    e = EvaderEnv(FeedbackPursuer, render_mode="human")
     with pytest.warns(UserWarning, match="display"):
         e.reset(seed=0)
     with warnings.catch_warnings():

@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from policies import FeedbackPursuer, OptimalEvader, RandomEvader, StraightLineEvader
+from policies import FeedbackPursuer, OptimalEvader, PurePursuitPursuer, RandomEvader, StraightLineEvader
+from policies.learned import ModelEvader
 from pursuit_env.cameras import ImageNoise
 from pursuit_env.envs import EpisodeEndedError
-from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
+from pursuit_env.registration import make_evader_env, make_pursuer_env
 
 
 def _quiet_check(env) -> None:
@@ -27,18 +28,20 @@ def _quiet_check(env) -> None:
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: EvaderEnv(),
-        lambda: EvaderEnv(pursuer="pure-pursuit", shaping=1.0),
-        lambda: PursuerEnv(),
-        lambda: PursuerEnv(pursuer_obs="image", noise=ImageNoise(pixel_std=0.5, drop_probability=0.1)),
-        lambda: PursuerEnv(pursuer_obs="bearings", camera="omnidirectional"),
+        lambda: make_evader_env(),
+        lambda: make_evader_env(pursuer="pure-pursuit", shaping=1.0),
+        lambda: make_pursuer_env(),
+        lambda: make_pursuer_env(pursuer_obs="image", noise=ImageNoise(pixel_std=0.5, drop_probability=0.1)),
+        lambda: make_pursuer_env(pursuer_obs="bearings", camera="omnidirectional"),
     ],
 )
 def test_gymnasium_check_env(make) -> None:
     _quiet_check(make())
 
 
-@pytest.mark.parametrize("make", [lambda: EvaderEnv(), lambda: PursuerEnv(), lambda: PursuerEnv(pursuer_obs="image")])
+@pytest.mark.parametrize(
+    "make", [lambda: make_evader_env(), lambda: make_pursuer_env(), lambda: make_pursuer_env(pursuer_obs="image")]
+)
 def test_sb3_check_env(make) -> None:
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
     with warnings.catch_warnings():
@@ -53,7 +56,7 @@ def test_pursuer_env_reproduces_simulate() -> None:
     env = PursuerEnv(evader=RandomEvader(), start=start)
     _, info = env.reset(seed=seed)
     pursuer = FeedbackPursuer()
-    pursuer.reset(env.params, env.game.p_rng, env.game.dt)
+    pursuer.reset(env.params, env.world.p_rng, env.world.dt)
     states, total = [info["reduced_state"]], 0.0
     terminated = truncated = False
     while not (terminated or truncated):
@@ -71,14 +74,14 @@ def test_evader_env_reproduces_simulate_and_model_evader_round_trip() -> None:
     observation -> action map plays the same game through simulate via ModelEvader."""
     start, seed = (-2.0, 2.5), 3
     ref = simulate(FeedbackPursuer(), StraightLineEvader(heading=2.0), start, seed=seed)
-    env = EvaderEnv(start=start)
+    env = EvaderEnv(FeedbackPursuer, start=start)
     obs, info = env.reset(seed=seed)
     scripted = StraightLineEvader(heading=2.0)
-    scripted.reset(env.params, env.game.e_rng, env.game.dt)
+    scripted.reset(env.params, env.world.e_rng, env.world.dt)
     seen = []
     terminated = truncated = False
     while not (terminated or truncated):
-        action = scripted.act(env.game.evader_policy_observation()) / env.params.v_evader
+        action = scripted.act(env.world.evader_policy_observation()) / env.params.v_evader
         seen.append((obs, action))
         obs, _, terminated, truncated, info = env.step(action)
     assert terminated == ref.captured
@@ -91,7 +94,7 @@ def test_evader_env_reproduces_simulate_and_model_evader_round_trip() -> None:
         np.testing.assert_allclose(vec, expected, rtol=1e-6, atol=1e-6)
         return action
 
-    replay = simulate(FeedbackPursuer(), sp.ModelEvader(model, max_time=20.0), start, seed=seed)
+    replay = simulate(FeedbackPursuer(), ModelEvader(model, max_time=20.0), start, seed=seed)
     assert replay.capture_time == pytest.approx(ref.capture_time, abs=1e-9)
 
 
@@ -119,13 +122,13 @@ def test_image_pursuers_get_camera_images() -> None:
 
 
 def test_optimal_evader_preset_runs() -> None:
-    env = PursuerEnv(evader="optimal", start=(2.0, 2.0), max_time=0.1)
+    env = make_pursuer_env(evader="optimal", start=(2.0, 2.0), max_time=0.1)
     env.reset(seed=0)
     assert isinstance(env.evader, OptimalEvader)
     env.step(np.array([1.0, -1.0]))
 
 
-@pytest.mark.parametrize("make, who", [(EvaderEnv, "evader_0"), (PursuerEnv, "pursuer_0")])
+@pytest.mark.parametrize("make, who", [(make_evader_env, "evader_0"), (make_pursuer_env, "pursuer_0")])
 @pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.0, -np.inf], [1.0], np.zeros((2, 2))])
 def test_bad_actions(make, who: str, bad) -> None:
     env = make()
@@ -135,7 +138,7 @@ def test_bad_actions(make, who: str, bad) -> None:
 
 
 def test_step_after_end_and_before_reset() -> None:
-    env = EvaderEnv(max_time=0.01)
+    env = EvaderEnv(FeedbackPursuer(), max_time=0.01)
     with pytest.raises(EpisodeEndedError, match="reset"):
         env.step(np.zeros(2))
     env.reset(seed=0)
@@ -146,14 +149,31 @@ def test_step_after_end_and_before_reset() -> None:
 
 
 def test_bad_policies_are_rejected() -> None:
-    with pytest.raises(ValueError, match="pursuer"):
-        EvaderEnv(pursuer="telepathic")
+    with pytest.raises(ValueError, match="unknown pursuer 'telepathic'"):
+        make_evader_env(pursuer="telepathic")
     with pytest.raises(ValueError, match="evader"):
         PursuerEnv(evader=object())
+    with pytest.raises(ValueError, match="returned 3, which is not a policy"):
+        PursuerEnv(evader=lambda: 3)
+
+
+def test_the_core_envs_take_policies_or_factories_never_names() -> None:
+    """Names belong to policies.registry (the layer above): the core env refuses them and says where to go."""
+    with pytest.raises(TypeError, match=r"make_pursuer\('feedback'\)"):
+        EvaderEnv("feedback")
+    with pytest.raises(TypeError, match="gymnasium.make"):
+        PursuerEnv(evader="random")
+    instance, from_class = EvaderEnv(PurePursuitPursuer()), EvaderEnv(PurePursuitPursuer)
+    assert isinstance(instance.pursuer, PurePursuitPursuer) and isinstance(from_class.pursuer, PurePursuitPursuer)
+    a, b = EvaderEnv(PurePursuitPursuer, start=(1.5, 2.0)), make_evader_env(pursuer="pure-pursuit", start=(1.5, 2.0))
+    a.reset(seed=4)
+    b.reset(seed=4)
+    for _ in range(50):
+        assert a.step(np.array([0.3, 0.4]))[0].tobytes() == b.step(np.array([0.3, 0.4]))[0].tobytes()
 
 
 def test_evader_actions_are_clipped_to_the_unit_disc() -> None:
-    a, b = EvaderEnv(start=(0.0, 4.0)), EvaderEnv(start=(0.0, 4.0))
+    a, b = EvaderEnv(FeedbackPursuer, start=(0.0, 4.0)), EvaderEnv(FeedbackPursuer, start=(0.0, 4.0))
     a.reset(seed=0)
     b.reset(seed=0)
     oa = a.step(np.array([3.0, 4.0], dtype=np.float32))[0]
@@ -161,7 +181,7 @@ def test_evader_actions_are_clipped_to_the_unit_disc() -> None:
     np.testing.assert_array_equal(oa, ob)
 
 
-@pytest.mark.parametrize("make", [lambda: EvaderEnv(), lambda: PursuerEnv(pursuer_obs="image")])
+@pytest.mark.parametrize("make", [lambda: make_evader_env(), lambda: make_pursuer_env(pursuer_obs="image")])
 def test_pickle_round_trip(make) -> None:
     env = make()
     env.reset(seed=1)
@@ -173,7 +193,7 @@ def test_pickle_round_trip(make) -> None:
 
 
 def _run_sb3_vec_env(cls, **kwargs) -> None:
-    venv = cls([lambda: EvaderEnv(max_time=0.3)] * 2, **kwargs)
+    venv = cls([lambda: make_evader_env(max_time=0.3)] * 2, **kwargs)
     venv.seed(0)
     obs = venv.reset()
     assert obs.shape == (2, 9)

@@ -2,19 +2,22 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
+from policies import RandomEvader
+from policies.batched import BatchFeedbackPursuer, BatchRandomEvader
 from pursuit_env.envs import spaces as sp
-from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
 from pursuit_env.game import partition
+from pursuit_env.registration import make_evader_env, make_pursuer_env
 
 
 def test_spaces_and_metadata() -> None:
-    venv = EvaderVectorEnv(5)
-    single = EvaderEnv()
+    venv = EvaderVectorEnv(5, BatchFeedbackPursuer)
+    single = make_evader_env()
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert venv.single_observation_space == single.observation_space
     assert venv.single_action_space == single.action_space
@@ -22,16 +25,16 @@ def test_spaces_and_metadata() -> None:
     obs, info = venv.reset(seed=0)
     assert venv.observation_space.contains(obs)
     assert info["reduced_state"].shape == (5, 2) and info["_capture_time"].dtype == bool
-    pvenv = PursuerVectorEnv(3)
-    assert pvenv.single_observation_space == PursuerEnv().observation_space
+    pvenv = PursuerVectorEnv(3, BatchRandomEvader)
+    assert pvenv.single_observation_space == make_pursuer_env().observation_space
     assert pvenv.observation_space.contains(pvenv.reset(seed=0)[0])
 
 
 def test_matches_the_single_env_step_for_step() -> None:
     """Same start, same evader actions: the vectorized feedback pursuer plays exactly as EvaderEnv's."""
     start = (1.2, 3.1)
-    venv = EvaderVectorEnv(3, start=start)
-    single = EvaderEnv(start=start)
+    venv = EvaderVectorEnv(3, BatchFeedbackPursuer, start=start)
+    single = make_evader_env(start=start)
     vobs, _ = venv.reset(seed=0)
     sobs, _ = single.reset(seed=0)
     action = np.array([0.7, 0.5])
@@ -50,7 +53,7 @@ def test_matches_the_single_env_step_for_step() -> None:
 
 
 def test_next_step_autoreset() -> None:
-    venv = EvaderVectorEnv(4, max_time=0.05, dt=0.01)
+    venv = EvaderVectorEnv(4, BatchFeedbackPursuer, max_time=0.05, dt=0.01)
     obs, _ = venv.reset(seed=1)
     a = np.zeros((4, 2))
     for _ in range(5):
@@ -70,7 +73,7 @@ def test_next_step_autoreset() -> None:
 
 def test_capture_terminates_and_only_that_game_resets() -> None:
     starts = np.array([[0.0, 1.01], [0.0, 4.0]])
-    venv = EvaderVectorEnv(2)
+    venv = EvaderVectorEnv(2, BatchFeedbackPursuer)
     venv.reset(seed=0, options={"start": starts})
     _, rew, term, trunc, info = venv.step(np.array([[0.0, -1.0], [0.0, 1.0]]))
     assert term.tolist() == [True, False] and not trunc.any()
@@ -82,7 +85,7 @@ def test_capture_terminates_and_only_that_game_resets() -> None:
 
 def test_same_seed_same_rollout() -> None:
     def rollout(seed: int) -> np.ndarray:
-        venv = PursuerVectorEnv(50, max_time=0.5)
+        venv = PursuerVectorEnv(50, BatchRandomEvader, max_time=0.5)
         obs, _ = venv.reset(seed=seed)
         rng = np.random.default_rng(0)
         out = [obs]
@@ -96,16 +99,16 @@ def test_same_seed_same_rollout() -> None:
 
 
 def test_pursuer_vector_rewards_and_random_evader_speeds() -> None:
-    venv = PursuerVectorEnv(200)
+    venv = PursuerVectorEnv(200, BatchRandomEvader)
     venv.reset(seed=0)
     _, rew, *_ = venv.step(np.zeros((200, 2)))
     np.testing.assert_allclose(rew, -0.01)
-    speed = np.hypot(venv._velocity[:, 0], venv._velocity[:, 1])
+    speed = np.hypot(venv.opponent.velocity[:, 0], venv.opponent.velocity[:, 1])
     assert np.all((speed >= 0.3 * 0.5 - 1e-12) & (speed <= 0.5 + 1e-12))
 
 
 def test_observations_follow_evader_observation_vector() -> None:
-    venv = EvaderVectorEnv(64)
+    venv = EvaderVectorEnv(64, BatchFeedbackPursuer)
     obs, _ = venv.reset(seed=2)
     rng = np.random.default_rng(1)
     for _ in range(30):
@@ -120,7 +123,7 @@ def test_observations_follow_evader_observation_vector() -> None:
     [(np.zeros((3, 2)), "shape"), (np.array([[np.nan, 0.0]] * 4), "finite"), (np.zeros(8), "shape")],
 )
 def test_bad_actions(bad: np.ndarray, match: str) -> None:
-    venv = EvaderVectorEnv(4)
+    venv = EvaderVectorEnv(4, BatchFeedbackPursuer)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=match):
         venv.step(bad)
@@ -128,18 +131,22 @@ def test_bad_actions(bad: np.ndarray, match: str) -> None:
 
 def test_bad_construction() -> None:
     with pytest.raises(ValueError, match="num_envs"):
-        EvaderVectorEnv(0)
-    with pytest.raises(ValueError, match="feedback"):
-        EvaderVectorEnv(2, pursuer="pure-pursuit")
+        EvaderVectorEnv(0, BatchFeedbackPursuer)
+    with pytest.raises(TypeError, match="make_batch_pursuer"):
+        EvaderVectorEnv(2, "feedback")
+    with pytest.raises(ValueError, match="no batched pursuer 'pure-pursuit'"):
+        gym.make_vec("PursuitEvasion/Evader-v0", num_envs=2, pursuer="pure-pursuit")
+    with pytest.raises(ValueError, match="not a batched policy"):
+        PursuerVectorEnv(2, RandomEvader())
     with pytest.raises(ValueError, match="state"):
-        PursuerVectorEnv(2, pursuer_obs="image")
+        PursuerVectorEnv(2, BatchRandomEvader, pursuer_obs="image")
     with pytest.raises(RuntimeError, match="reset"):
-        EvaderVectorEnv(2).step(np.zeros((2, 2)))
+        EvaderVectorEnv(2, BatchFeedbackPursuer).step(np.zeros((2, 2)))
 
 
 @pytest.mark.slow
 def test_hundred_thousand_games() -> None:
-    venv = EvaderVectorEnv(100_000)
+    venv = EvaderVectorEnv(100_000, BatchFeedbackPursuer)
     obs, _ = venv.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -148,7 +155,7 @@ def test_hundred_thousand_games() -> None:
 
 
 def test_reset_games_is_a_same_step_reset() -> None:
-    venv = EvaderVectorEnv(3, max_time=0.01)
+    venv = EvaderVectorEnv(3, BatchFeedbackPursuer, max_time=0.01)
     venv.reset(seed=0)
     _, _, _, trunc, _ = venv.step(np.zeros((3, 2)))
     assert trunc.all()

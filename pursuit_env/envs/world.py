@@ -1,0 +1,227 @@
+"""The world of the envs: the one game engine plus what the players sense (Secs. 2-4).
+
+`PursuitWorld` is a `pursuit_env.game.engine.Game` (the exact zero-order-hold step that `simulate` drives)
+with the env's randomness, its random starts, the pursuer's camera and the observations of both players.
+The parallel env and the single-agent envs wire it to their APIs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, make_camera
+from pursuit_env.envs import spaces as sp
+from pursuit_env.game import partition
+from pursuit_env.game.engine import Game, check_evader_body, evader_observation, parse_start
+from pursuit_env.params import GameParams
+from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
+
+TRAIL_LENGTH = 2000
+"""Number of past positions drawn as trails by the world view."""
+
+
+class EpisodeEndedError(ResetNeeded, RuntimeError):
+    """step() was called before reset() or after the episode ended (capture or time limit)."""
+
+
+def check_positive_time(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return float(value)
+
+
+class PursuitWorld(Game):
+    """One game of the engine with the env's RNG, random starts, camera and observations.
+
+    Randomness: one Generator `rng`, (re)seeded by `reset(seed)`. Each episode spawns three children, in
+    `simulate`'s order, for the pursuer policy, the evader policy and the camera noise; a random start is
+    then drawn from `rng` itself (r uniform over the annulus area, r in [1.05 l, start_radius_max], any
+    bearing). So a fixed start and the same seed give `simulate(..., seed=seed)`'s episode.
+    """
+
+    def __init__(
+        self,
+        *,
+        pursuer_obs: str = "image",
+        camera: str | Camera = "conventional",
+        evader_body: str = "velocity",
+        noise: ImageNoise | None = None,
+        pattern: MarkerPattern | None = None,
+        params: GameParams | None = None,
+        dt: float = 0.01,
+        max_time: float = 20.0,
+        start: Any = None,
+        start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
+        max_cycles: int | None = None,
+        shaping: float = 0.0,
+        keep_trails: bool = False,
+    ) -> None:
+        params = params if params is not None else GameParams()
+        if not isinstance(params, GameParams):
+            raise ValueError(f"params must be a GameParams, got {params!r}")
+        dt = check_positive_time(dt, "dt")
+        max_time = check_positive_time(max_time, "max_time")
+        if pursuer_obs not in sp.PURSUER_OBS_KINDS:
+            raise ValueError(f"pursuer_obs must be one of {sp.PURSUER_OBS_KINDS}, got {pursuer_obs!r}")
+        check_evader_body(evader_body)
+        if noise is not None and not isinstance(noise, ImageNoise):
+            raise ValueError(f"noise must be an ImageNoise or None, got {noise!r}")
+        if max_cycles is not None and (isinstance(max_cycles, bool) or int(max_cycles) != max_cycles or max_cycles < 1):
+            raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
+        if not (math.isfinite(shaping) and shaping >= 0):
+            raise ValueError(f"shaping must be a non-negative finite weight, got {shaping!r}")
+        r_min = sp.START_RADIUS_FACTOR * params.l
+        if not (math.isfinite(start_radius_max) and start_radius_max > r_min):
+            raise ValueError(
+                f"start_radius_max must exceed {sp.START_RADIUS_FACTOR} l = {r_min}, got {start_radius_max!r}"
+            )
+        super().__init__(params, dt, max_time, evader_body, None if max_cycles is None else int(max_cycles))
+        self.pursuer_obs = pursuer_obs
+        self.camera = make_camera(camera)
+        self.pattern = pattern if pattern is not None else MarkerPattern()
+        self.noise = noise
+        self.sensor = MarkerSensor(self.camera, self.pattern, noise)
+        self.start = None if start is None else parse_start(start, self.params)
+        self.start_radius_min = r_min
+        self.start_radius_max = float(start_radius_max)
+        if self.start is not None:
+            self.start_radius_max = max(self.start_radius_max, float(np.hypot(*self.start)))
+        self.shaping = float(shaping)
+        self.detector = MarkerDetector.from_pattern(self.pattern)
+        self.keep_trails = keep_trails
+        self.rng: np.random.Generator | None = None
+
+    @property
+    def max_cycles(self) -> int | None:
+        return self.max_steps
+
+    @max_cycles.setter
+    def max_cycles(self, value: int | None) -> None:
+        self.max_steps = value
+
+    # -- spaces
+
+    def pursuer_observation_space(self) -> spaces.Box:
+        if self.pursuer_obs == "image":
+            return sp.image_space(self.camera)
+        if self.pursuer_obs == "bearings":
+            return sp.bearings_space(self.pattern.n_markers)
+        return sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max)
+
+    def evader_observation_space(self) -> spaces.Box:
+        return sp.evader_observation_space(self.params, self.max_time, self.start_radius_max)
+
+    # -- episode
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
+        """Start an episode (see the class docstring for the RNG); options may hold "start": (x, y)."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        elif self.rng is None:
+            self.rng = np.random.default_rng()
+        self.p_rng, self.e_rng, self.s_rng = self.rng.spawn(3)
+        start = None if options is None else options.get("start")
+        if start is not None:
+            q0 = parse_start(start, self.params)
+            if np.hypot(*q0) > self.start_radius_max:
+                raise ValueError(
+                    f"options['start'] {tuple(q0)} lies beyond start_radius_max = {self.start_radius_max} m, "
+                    "outside the observation space; construct the env with a larger start_radius_max"
+                )
+        elif self.start is not None:
+            q0 = self.start
+        else:
+            r0, r1 = self.start_radius_min, self.start_radius_max
+            r = math.sqrt(self.rng.uniform(r0 * r0, r1 * r1))
+            phi = self.rng.uniform(-math.pi, math.pi)
+            q0 = np.array([r * math.sin(phi), r * math.cos(phi)])
+        self.reset_state(q0)
+        self.image: np.ndarray | None = None
+        self.tracker = MarkerTracker(self.detector) if self.pursuer_obs == "bearings" else None
+        self.trail_pursuer: deque[tuple[float, float]] = deque([self.pose[:2]], maxlen=TRAIL_LENGTH)
+        self.trail_evader: deque[tuple[float, float]] = deque([self.evader], maxlen=TRAIL_LENGTH)
+
+    def check_can_step(self) -> None:
+        if not self.started:
+            raise EpisodeEndedError("step() called before reset(): call reset() first")
+        if self.done:
+            how = f"captured at t = {self.capture_time:.6g} s" if self.captured else f"truncated at t = {self.t:.6g} s"
+            raise EpisodeEndedError(f"step() called after the episode ended ({how}); call reset() to start a new one")
+
+    def step(self, wheel_speeds: np.ndarray, velocity_reduced: np.ndarray) -> float:
+        """Advance by one step (validated inputs); returns the time taken (dt, less at capture or the time limit)."""
+        step = self.advance(wheel_speeds.tolist(), velocity_reduced.tolist())
+        if self.keep_trails:
+            self.trail_pursuer.append(self.pose[:2])
+            self.trail_evader.append(self.evader)
+        return step
+
+    def evader_reward(self, step: float, r_before: float) -> float:
+        """The evader's reward for a step that took ``step`` s: the time survived plus the optional
+        potential-based distance shaping ``shaping * (r' - r)/Vp`` (the pursuer gets its negative)."""
+        if self.shaping:
+            step += self.shaping * (self.distance() - r_before) / self.params.v_pursuer
+        return step
+
+    # -- observations
+
+    def pursuer_observation(self) -> np.ndarray:
+        """The pursuer's observation of kind `pursuer_obs`, a fresh array."""
+        if self.pursuer_obs == "state":
+            return np.array(self.q, dtype=np.float32)
+        self.image = self.sensor.render(self.pose, self.evader, self.heading, self.s_rng)
+        if self.pursuer_obs == "image":
+            return self.image
+        return sp.bearings_observation(self.camera, self.tracker.update(self.image))
+
+    def evader_vector(self) -> np.ndarray:
+        """The evader's observation vector (`spaces.EVADER_OBS_FIELDS`)."""
+        x, y = self.q
+        return sp.evader_vector_from_values(x, y, *self.last_u, self.t, self.region, self.params, self.max_time)
+
+    def evader_policy_observation(self) -> dict[str, Any]:
+        """The dict a scripted evader policy acts on (`engine.evader_observation`)."""
+        return evader_observation(np.array(self.pose), np.array(self.evader), self.t, np.array(self.last_u), self.dt)
+
+    def info(self) -> dict[str, Any]:
+        """Per-step info: the true reduced state (float64), the region name, the time; at the end the outcome."""
+        out: dict[str, Any] = {
+            "reduced_state": np.array(self.q),
+            "region": partition.REGION_NAMES[self.region],
+            "time": self.t,
+        }
+        if self.done:
+            out["captured"] = self.captured
+            out["capture_time"] = self.capture_time
+        return out
+
+    def render_frame(self, render_partition: bool = True) -> np.ndarray:
+        """The rgb_array world view (see `world_view.render_world`)."""
+        from pursuit_env.envs.world_view import render_world
+
+        image = self.image
+        if image is None:
+            # No camera image this step (state observations): a noise-free one, so that rendering
+            # never draws from the env's RNG.
+            image = MarkerSensor(self.camera, self.pattern, None).render(self.pose, self.evader, self.heading, None)
+        return render_world(
+            params=self.params,
+            pursuer_pose=self.pose,
+            evader_position=self.evader,
+            evader_heading=self.heading,
+            pattern=self.pattern,
+            camera=self.camera,
+            trail_pursuer=self.trail_pursuer,
+            trail_evader=self.trail_evader,
+            camera_image=image,
+            time=self.t,
+            region=partition.REGION_NAMES[self.region],
+            captured=self.captured,
+            render_partition=render_partition,
+        )
