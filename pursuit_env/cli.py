@@ -20,7 +20,7 @@ from pursuit_env.params import GameParams
 EXPERIMENTS = "pursuit_env.experiments"
 
 COMMANDS: dict[str, tuple[str, str]] = {
-    "reproduce": (f"{EXPERIMENTS}.reproduce_paper", "the paper's Sec. 6 experiments: figures, a GIF, results.md"),
+    "reproduce": (f"{EXPERIMENTS}.reproduce.job", "the paper's Sec. 6 experiments: figures, a GIF, results.md"),
     "train-evader": (f"{EXPERIMENTS}.training.train_evader", "train an adversarial evader with stable-baselines3"),
     "train-pursuer": (f"{EXPERIMENTS}.training.train_pursuer", "train a learned pursuer with stable-baselines3"),
     "train-rllib": (f"{EXPERIMENTS}.training.train_rllib", "train with RLlib PPO (needs Ray: see the README)"),

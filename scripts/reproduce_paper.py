@@ -1,6 +1,6 @@
-"""Thin entry point: `pursuit-env reproduce` (`pursuit_env.experiments.reproduce_paper`)."""
+"""Thin entry point: `pursuit-env reproduce` (`pursuit_env.experiments.reproduce.job`)."""
 
-from pursuit_env.experiments.reproduce_paper import main
+from pursuit_env.experiments.reproduce.job import main
 
 if __name__ == "__main__":
     raise SystemExit(main())
