@@ -14,17 +14,13 @@ from policies.pursuers import OpenLoopPursuer  # noqa: E402
 from policies.registry import make_evader, make_pursuer  # noqa: E402
 from pursuit_env import cli  # noqa: E402
 from pursuit_env.envs.single_agent import EvaderEnv  # noqa: E402
-from pursuit_env.experiments.training.train_evader import (  # noqa: E402
-    CachedOpenLoopPursuer,
-    StartPool,
-    TrainConfig,
-    _EvaderVec,
-    build_pursuer,
-    evaluate,
-    make_vec_env,
-    summarize,
-    train,
-)
+from pursuit_env.experiments.training.config import TrainConfig  # noqa: E402
+from pursuit_env.experiments.training.evaluation import evaluate, summarize  # noqa: E402
+from pursuit_env.experiments.training.opponents import CachedOpenLoopPursuer, build_pursuer  # noqa: E402
+from pursuit_env.experiments.training.sb3_vec_env import _EvaderVec  # noqa: E402
+from pursuit_env.experiments.training.starts import StartPool  # noqa: E402
+from pursuit_env.experiments.training.trainer import train  # noqa: E402
+from pursuit_env.experiments.training.training_envs import make_vec_env  # noqa: E402
 from pursuit_env.game.value import game_value  # noqa: E402
 from pursuit_env.params import GameParams  # noqa: E402
 

@@ -17,13 +17,9 @@ import sys
 from collections.abc import Sequence
 
 from policies.registry import SCRIPTED_EVADERS
-from pursuit_env.experiments.training.train_evader import (
-    add_common_arguments,
-    build_evader,
-    config_from_args,
-    print_result,
-    train,
-)
+from pursuit_env.experiments.training.command_line import add_common_arguments, config_from_args, print_result
+from pursuit_env.experiments.training.opponents import build_evader
+from pursuit_env.experiments.training.trainer import train
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -57,7 +57,8 @@ def _budget(quick: bool) -> dict[str, int]:
 
 def _train_job(kw: dict[str, Any]) -> dict[str, Any]:
     """Worker: one training run (TrainConfig kwargs); returns its metadata."""
-    from pursuit_env.experiments.training.train_evader import TrainConfig, train
+    from pursuit_env.experiments.training.config import TrainConfig
+    from pursuit_env.experiments.training.trainer import train
 
     result = train(TrainConfig(**kw))
     return result.metadata
@@ -67,7 +68,8 @@ def _eval_job(pursuer: str, evader: str, starts: list, dt: float, max_time: floa
     """Worker: play (pursuer, evader) registry specs from every start (one instance each, reset per episode)."""
     import torch
 
-    from pursuit_env.experiments.training.train_evader import build_evader, build_pursuer, evaluate
+    from pursuit_env.experiments.training.evaluation import evaluate
+    from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
 
     torch.set_num_threads(1)
     try:
@@ -84,7 +86,7 @@ def _fmt(v: float, digits: int = 3, sign: bool = False) -> str:
 
 
 def _row_summary(results: list[dict], max_time: float) -> dict[str, Any]:
-    from pursuit_env.experiments.training.train_evader import summarize
+    from pursuit_env.experiments.training.evaluation import summarize
 
     s = summarize(results, max_time)
     caps = [r["capture_time"] for r in results if r["captured"]]
@@ -153,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         train_done = time.perf_counter() - t0
 
         # --- evaluation on held-out starts at the paper's dt ---------------------------------------------
-        from pursuit_env.experiments.training.train_evader import sample_starts
+        from pursuit_env.experiments.training.starts import sample_starts
 
         params = GameParams()
         starts = sample_starts(args.eval_starts, params, 5.0, np.random.default_rng(2024)).tolist()

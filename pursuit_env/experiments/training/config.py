@@ -1,0 +1,90 @@
+"""The configuration of one SB3 training run (`TrainConfig`), shared by train-evader and train-pursuer."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pursuit_env.envs import spaces as sp
+from pursuit_env.params import GameParams
+
+ALGOS = ("ppo", "sac", "td3", "a2c")
+VEC_ENV_KINDS = ("auto", "native", "subproc", "dummy")
+
+
+# --- configuration ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run. ``opponent`` is the fixed pursuer (evader training) or evader (pursuer training).
+
+    ``start_pool`` = 0 draws every start from the env's annulus 1.05 l <= r <= start_radius_max (uniform in
+    area); K > 0 draws K starts from that annulus once (from ``seed``) and samples episodes among them.
+    Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt``.
+    """
+
+    role: str
+    opponent: str
+    algo: str = "ppo"
+    total_timesteps: int = 100_000
+    n_envs: int = 8
+    seed: int = 0
+    params: GameParams = field(default_factory=GameParams)
+    dt: float = 0.05
+    max_time: float = 20.0
+    start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX
+    start_pool: int = 0
+    shaping: float = 1.0
+    gamma: float = 0.99
+    learning_rate: float = 3e-4
+    net_arch: tuple[int, ...] = (64, 64)
+    vec_env: str = "auto"
+    eval_freq: int = 0
+    n_eval_starts: int = 12
+    eval_seed: int = 12345
+    eval_dt: float | None = None
+    checkpoint_freq: int = 0
+    out: str = "runs/evader"
+    tensorboard: bool = True
+    progress: bool = True
+    torch_threads: int = 1
+    verbose: int = 0
+
+    def __post_init__(self) -> None:
+        if self.role not in ("evader", "pursuer"):
+            raise ValueError(f"role must be 'evader' or 'pursuer', got {self.role!r}")
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.vec_env not in VEC_ENV_KINDS:
+            raise ValueError(f"vec_env must be one of {VEC_ENV_KINDS}, got {self.vec_env!r}")
+        for name in ("total_timesteps", "n_envs", "n_eval_starts"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)!r}")
+        for name in ("start_pool", "eval_freq", "checkpoint_freq"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)!r}")
+        for name in ("dt", "max_time", "learning_rate"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        if self.eval_dt is not None and not (math.isfinite(self.eval_dt) and self.eval_dt > 0):
+            raise ValueError(f"eval_dt must be positive and finite, got {self.eval_dt!r}")
+        if not (0 < self.gamma <= 1):
+            raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        if not (math.isfinite(self.shaping) and self.shaping >= 0):
+            raise ValueError(f"shaping must be a non-negative finite weight, got {self.shaping!r}")
+        if not self.start_radius_max > sp.START_RADIUS_FACTOR * self.params.l:
+            raise ValueError(f"start_radius_max must exceed 1.05 l, got {self.start_radius_max!r}")
+
+    @property
+    def evaluation_dt(self) -> float:
+        return self.dt if self.eval_dt is None else float(self.eval_dt)
+
+    @property
+    def model_path(self) -> Path:
+        return Path(self.out) / "model"
+
+
+__all__ = ["ALGOS", "VEC_ENV_KINDS", "TrainConfig"]

@@ -1,0 +1,100 @@
+"""The SB3 `VecEnv` adapter of the native numpy vector envs (same-step autoreset, start pools)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
+
+# --- vectorized envs for SB3 ------------------------------------------------------------------------------------
+
+
+class _SameStepMixin:
+    """Adds same-step resets of single games and a start pool to the native vector envs (vector.py)."""
+
+    start_pool: np.ndarray | None = None
+
+    def _starts(self, n: int, override: np.ndarray | None) -> np.ndarray:
+        if override is None and self.start is None and self.start_pool is not None:
+            return self.start_pool[self.rng.integers(len(self.start_pool), size=n)].copy()
+        return super()._starts(n, override)
+
+    def reset_games(self, idx: np.ndarray) -> np.ndarray:
+        """Reset games ``idx`` now (SB3's autoreset) and return every game's observation."""
+        self._reset_games(idx)
+        self._autoreset[idx] = False
+        return self._observations()
+
+
+class _EvaderVec(_SameStepMixin, EvaderVectorEnv):
+    pass
+
+
+class _PursuerVec(_SameStepMixin, PursuerVectorEnv):
+    pass
+
+
+def _sb3_vec_env_base() -> type:
+    from stable_baselines3.common.vec_env import VecEnv
+
+    return VecEnv
+
+
+class NativeVecEnv(_sb3_vec_env_base()):
+    """SB3 `VecEnv` over the native numpy vector env, converting Gymnasium's NEXT_STEP autoreset into SB3's
+    same-step one (the terminal observation goes to ``infos[i]["terminal_observation"]``)."""
+
+    def __init__(self, env: _EvaderVec | _PursuerVec) -> None:
+        self.env = env
+        super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        seed = self._seeds[0]
+        obs, _ = self.env.reset(seed=seed)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=float)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+        low, high = self.action_space.low, self.action_space.high
+        obs, reward, term, trunc, info = self.env.step(np.clip(self._actions, low, high))
+        done = term | trunc
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if np.any(done):
+            idx = np.flatnonzero(done)
+            terminal = obs[idx].copy()
+            obs = self.env.reset_games(idx)
+            for j, i in enumerate(idx):
+                infos[i]["terminal_observation"] = terminal[j]
+                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                infos[i]["captured"] = bool(term[i])
+        return obs, reward.astype(np.float32), done, infos
+
+    def close(self) -> None:
+        self.env.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self.env, attr_name)] * len(self._get_indices(indices))
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        setattr(self.env, attr_name, value)
+
+    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+        return [getattr(self.env, method_name)(*args, **kwargs)] * len(self._get_indices(indices))
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False] * len(self._get_indices(indices))
+
+    def _get_indices(self, indices: Any) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        return [indices] if isinstance(indices, int) else list(indices)
+
+
+__all__ = ["NativeVecEnv"]

@@ -1,0 +1,150 @@
+"""The training run of a `TrainConfig`: the SB3 model, callbacks, checkpoints, evaluation and metadata."""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from policies.learned import model_paths, observation_layout, params_to_dict, save_metadata
+from pursuit_env.envs import spaces as sp
+from pursuit_env.experiments.training.callbacks import _callbacks, progress_mode
+from pursuit_env.experiments.training.config import TrainConfig
+from pursuit_env.experiments.training.opponents import open_loop_plans
+from pursuit_env.experiments.training.starts import training_starts
+from pursuit_env.experiments.training.training_envs import make_vec_env, vec_env_kind
+
+# --- training --------------------------------------------------------------------------------------------------
+
+
+def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
+    """The metadata of a model of ``cfg`` that is known before training."""
+    import stable_baselines3
+    import torch
+
+    import pursuit_env
+
+    opponent_key = "pursuer" if cfg.role == "evader" else "evader"
+    pool = cfg.start_pool
+    return {
+        "role": cfg.role,
+        "algo": cfg.algo,
+        opponent_key: cfg.opponent,
+        "params": params_to_dict(cfg.params),
+        "dt": cfg.dt,
+        "max_time": cfg.max_time,
+        "start_distribution": {
+            "kind": "pool" if pool else "annulus",
+            "r_min": sp.START_RADIUS_FACTOR * cfg.params.l,
+            "r_max": cfg.start_radius_max,
+            "pool_size": pool,
+        },
+        "reward": {
+            "shaping": cfg.shaping,
+            "description": "training reward: time survived per step (evader) / minus it (pursuer) plus "
+            "shaping*(r'-r)/Vp (evader) / minus it (pursuer); evaluation uses the true capture time",
+        },
+        "observation": observation_layout(cfg.role),
+        "action": "velocity/Ve in the reduced frame, unit disc"
+        if cfg.role == "evader"
+        else "wheel speeds (u1, u2) in [-Vp, Vp]",
+        "seed": cfg.seed,
+        "n_envs": cfg.n_envs,
+        "vec_env": vec_env_kind(cfg),
+        "gamma": cfg.gamma,
+        "net_arch": list(cfg.net_arch),
+        "total_timesteps": cfg.total_timesteps,
+        "versions": {
+            "pursuit_env": pursuit_env.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+        },
+    }
+
+
+@dataclass
+class TrainResult:
+    """What `train` returns: the model path, its metadata (as saved) and the final evaluation."""
+
+    model_path: Path
+    metadata: dict[str, Any]
+    model: Any
+
+
+def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
+    """The SB3 model of ``cfg`` (PPO / SAC / TD3 / A2C with an MLP of ``net_arch``)."""
+    import stable_baselines3 as sb3
+
+    arch = list(cfg.net_arch)
+    common: dict[str, Any] = dict(
+        gamma=cfg.gamma,
+        learning_rate=cfg.learning_rate,
+        seed=cfg.seed,
+        verbose=max(0, cfg.verbose - 1),
+        tensorboard_log=tensorboard_log,
+        device="cpu",
+    )
+    if cfg.algo == "ppo":
+        n_steps = max(32, 1024 // cfg.n_envs)
+        batch = min(256, n_steps * cfg.n_envs)
+        return sb3.PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=batch, policy_kwargs={"net_arch": arch}, **common)
+    if cfg.algo == "a2c":
+        return sb3.A2C("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **common)
+    off = dict(learning_starts=min(1000, cfg.total_timesteps // 10), buffer_size=200_000, **common)
+    if cfg.algo == "sac":
+        return sb3.SAC("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **off)
+    n = int(np.prod(venv.action_space.shape))
+    noise = sb3.common.noise.NormalActionNoise(np.zeros(n), 0.2 * np.ones(n))
+    return sb3.TD3("MlpPolicy", venv, action_noise=noise, policy_kwargs={"net_arch": arch}, **off)
+
+
+def train(cfg: TrainConfig) -> TrainResult:
+    """Train, evaluate (periodically and at the end), checkpoint and save ``cfg``'s model and metadata."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    torch.set_num_threads(cfg.torch_threads)
+    t0 = time.perf_counter()
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pool = training_starts(cfg)
+    plan_cache = None
+    if cfg.role == "evader" and cfg.opponent == "open-loop":
+        plan_cache = open_loop_plans(pool, cfg.params, cfg.dt) if pool is not None else {}
+    meta = base_metadata(cfg)
+    tb = str(out / "tb") if cfg.tensorboard and importlib.util.find_spec("tensorboard") is not None else None
+    meta["tensorboard_log"] = tb
+    venv = make_vec_env(cfg, pool, plan_cache)
+    model = make_model(cfg, venv, tb)
+    PeriodicEvaluation, TqdmProgress = _callbacks()
+    evaluator = PeriodicEvaluation(cfg, meta, plan_cache)
+    callbacks: list[Any] = [evaluator]
+    if cfg.checkpoint_freq:
+        callbacks.append(
+            CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"), "model")
+        )
+    mode = progress_mode(cfg.progress)
+    if mode == "tqdm":
+        callbacks.append(TqdmProgress(cfg.total_timesteps))
+    try:
+        model.learn(cfg.total_timesteps, callback=CallbackList(callbacks), progress_bar=mode == "sb3")
+        train_s = time.perf_counter() - t0
+        final = evaluator.run()
+    finally:
+        venv.close()
+    meta["num_timesteps"] = int(model.num_timesteps)
+    meta["evaluations"] = [{"timesteps": e["timesteps"], **e["summary"]} for e in evaluator.history[:-1]]
+    meta["final_evaluation"] = {**final, "dt": cfg.evaluation_dt, "eval_seed": cfg.eval_seed}
+    meta["train_wall_time_s"] = round(train_s, 2)
+    meta["wall_time_s"] = round(time.perf_counter() - t0, 2)
+    zip_path, _ = model_paths(cfg.model_path)
+    model.save(str(zip_path))
+    save_metadata(cfg.model_path, meta)
+    return TrainResult(cfg.model_path, meta, model)
+
+
+__all__ = ["TrainResult", "base_metadata", "make_model", "train"]

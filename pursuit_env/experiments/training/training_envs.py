@@ -1,0 +1,76 @@
+"""The training envs of a `TrainConfig`: native, subproc or dummy SB3 vector envs of the single-agent envs."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
+from pursuit_env.experiments.training.config import TrainConfig
+from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
+from pursuit_env.experiments.training.sb3_vec_env import NativeVecEnv, _EvaderVec, _PursuerVec
+from pursuit_env.experiments.training.starts import StartPool
+
+
+def native_vector_possible(cfg: TrainConfig) -> bool:
+    """The native vector env plays the feedback pursuer (evader training) or the random evader (pursuer)."""
+    return cfg.opponent == ("feedback" if cfg.role == "evader" else "random")
+
+
+def vec_env_kind(cfg: TrainConfig) -> str:
+    """The vector env ``cfg`` gets: native where possible under "auto", else subproc (>1 env and core) or dummy."""
+    if cfg.vec_env == "native" and not native_vector_possible(cfg):
+        raise ValueError(f"the native vector env plays only the feedback pursuer / random evader, not {cfg.opponent!r}")
+    if cfg.vec_env != "auto":
+        return cfg.vec_env
+    if native_vector_possible(cfg):
+        return "native"
+    import os
+
+    return "subproc" if cfg.n_envs > 1 and (os.cpu_count() or 1) > 1 else "dummy"
+
+
+def make_single_env(
+    cfg: TrainConfig, pool: np.ndarray | None, seed: int, plan_cache: dict[tuple, np.ndarray] | None
+) -> gym.Env:
+    """One training env of ``cfg`` (EvaderEnv or PursuerEnv with the opponent), with its start pool."""
+    common = dict(
+        params=cfg.params,
+        dt=cfg.dt,
+        max_time=cfg.max_time,
+        start_radius_max=cfg.start_radius_max,
+        shaping=cfg.shaping,
+    )
+    if cfg.role == "evader":
+        env: gym.Env = EvaderEnv(pursuer=build_pursuer(cfg.opponent, plan_cache), **common)
+    else:
+        env = PursuerEnv(evader=build_evader(cfg.opponent), pursuer_obs="state", **common)
+    return StartPool(env, pool, seed) if pool is not None else env
+
+
+def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tuple, np.ndarray] | None) -> Any:
+    """The SB3 VecEnv (with VecMonitor) for ``cfg``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    kind = vec_env_kind(cfg)
+    if kind == "native":
+        common = dict(
+            params=cfg.params,
+            dt=cfg.dt,
+            max_time=cfg.max_time,
+            start_radius_max=cfg.start_radius_max,
+            shaping=cfg.shaping,
+        )
+        native = _EvaderVec(cfg.n_envs, **common) if cfg.role == "evader" else _PursuerVec(cfg.n_envs, **common)
+        native.start_pool = pool
+        venv: Any = NativeVecEnv(native)
+    else:
+        fns = [partial(make_single_env, cfg, pool, cfg.seed + i, plan_cache) for i in range(cfg.n_envs)]
+        venv = SubprocVecEnv(fns, start_method="fork") if kind == "subproc" else DummyVecEnv(fns)
+    return VecMonitor(venv)
+
+
+__all__ = ["make_single_env", "make_vec_env", "native_vector_possible", "vec_env_kind"]
