@@ -9,8 +9,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from policies.batched import BatchFeedbackPursuer  # noqa: E402
 from policies.learned import LearnedEvader, LearnedPursuer, load_metadata, model_paths  # noqa: E402
-from policies.pursuers import OpenLoopPursuer  # noqa: E402
+from policies.pursuers import FeedbackPursuer, OpenLoopPursuer  # noqa: E402
 from policies.registry import make_evader, make_pursuer  # noqa: E402
 from pursuit_env import cli  # noqa: E402
 from pursuit_env.envs.single_agent import EvaderEnv  # noqa: E402
@@ -114,10 +115,10 @@ def test_native_vector_env_resets_ended_games_in_the_same_step():
 
 def test_start_pools_are_sampled_in_both_env_kinds():
     pool = np.array([[2.0, 1.0], [-3.0, 0.5]])
-    env = StartPool(EvaderEnv(), pool, seed=0)
+    env = StartPool(EvaderEnv(FeedbackPursuer), pool, seed=0)
     seen = {tuple(np.round(env.reset(seed=s)[1]["reduced_state"], 9)) for s in range(20)}
     assert seen == {tuple(p) for p in pool}
-    native = _EvaderVec(8)
+    native = _EvaderVec(8, BatchFeedbackPursuer)
     native.start_pool = pool
     obs, _ = native.reset(seed=0)
     assert {tuple(np.round(o[:2].astype(float), 5)) for o in obs} <= {tuple(p) for p in pool}

@@ -12,7 +12,7 @@ from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
 
 
 class _SameStepMixin:
-    """Adds same-step resets of single games and a start pool to the native vector envs (vector.py)."""
+    """Adds a start pool to the native vector envs (vector.py); their `reset_games` is SB3's same-step reset."""
 
     start_pool: np.ndarray | None = None
 
@@ -20,12 +20,6 @@ class _SameStepMixin:
         if override is None and self.start is None and self.start_pool is not None:
             return self.start_pool[self.rng.integers(len(self.start_pool), size=n)].copy()
         return super()._starts(n, override)
-
-    def reset_games(self, idx: np.ndarray) -> np.ndarray:
-        """Reset games ``idx`` now (SB3's autoreset) and return every game's observation."""
-        self._reset_games(idx)
-        self._autoreset[idx] = False
-        return self._observations()
 
 
 class _EvaderVec(_SameStepMixin, EvaderVectorEnv):

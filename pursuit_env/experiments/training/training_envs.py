@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from policies.registry import BATCH_EVADERS, BATCH_PURSUERS, make_batch_evader, make_batch_pursuer
 from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
@@ -16,14 +17,15 @@ from pursuit_env.experiments.training.starts import StartPool
 
 
 def native_vector_possible(cfg: TrainConfig) -> bool:
-    """The native vector env plays the feedback pursuer (evader training) or the random evader (pursuer)."""
-    return cfg.opponent == ("feedback" if cfg.role == "evader" else "random")
+    """Whether the opponent has a batched policy for the native vector env (`policies.registry`)."""
+    return cfg.opponent in (BATCH_PURSUERS if cfg.role == "evader" else BATCH_EVADERS)
 
 
 def vec_env_kind(cfg: TrainConfig) -> str:
     """The vector env ``cfg`` gets: native where possible under "auto", else subproc (>1 env and core) or dummy."""
     if cfg.vec_env == "native" and not native_vector_possible(cfg):
-        raise ValueError(f"the native vector env plays only the feedback pursuer / random evader, not {cfg.opponent!r}")
+        batched = sorted(BATCH_PURSUERS if cfg.role == "evader" else BATCH_EVADERS)
+        raise ValueError(f"the native vector env plays only the batched opponents {batched}, not {cfg.opponent!r}")
     if cfg.vec_env != "auto":
         return cfg.vec_env
     if native_vector_possible(cfg):
@@ -64,7 +66,10 @@ def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tup
             start_radius_max=cfg.start_radius_max,
             shaping=cfg.shaping,
         )
-        native = _EvaderVec(cfg.n_envs, **common) if cfg.role == "evader" else _PursuerVec(cfg.n_envs, **common)
+        if cfg.role == "evader":
+            native: _EvaderVec | _PursuerVec = _EvaderVec(cfg.n_envs, make_batch_pursuer(cfg.opponent), **common)
+        else:
+            native = _PursuerVec(cfg.n_envs, make_batch_evader(cfg.opponent), **common)
         native.start_pool = pool
         venv: Any = NativeVecEnv(native)
     else:
