@@ -31,7 +31,7 @@ class BatchFeedbackPursuer:
         if np.any(on_ds):
             sign = np.ones(self.num_games)
             sign[on_ds] = np.where(self.rng.random(int(on_ds.sum())) < 0.5, 1.0, -1.0)
-        return feedback_wheel_speeds(q, self.params, self.dt, sign)
+        return feedback_wheel_speeds(q, self.params, self.dt, sign, region=games.region)
 
     def __repr__(self) -> str:
         return "BatchFeedbackPursuer()"

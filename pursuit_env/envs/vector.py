@@ -58,11 +58,19 @@ def batch_opponent(opponent: Any, role: str) -> BatchPolicy:
 
 
 def evader_vectors(
-    q: np.ndarray, last_u: np.ndarray, t: np.ndarray, region: np.ndarray, params: GameParams, max_time: float
+    q: np.ndarray,
+    last_u: np.ndarray,
+    t: np.ndarray,
+    region: np.ndarray,
+    params: GameParams,
+    max_time: float,
+    r: np.ndarray | None = None,
 ) -> np.ndarray:
-    """`spaces.evader_vector_from_values` on arrays: (N, 9) float32 (fields `spaces.EVADER_OBS_FIELDS`)."""
+    """`spaces.evader_vector_from_values` on arrays: (N, 9) float32 (fields `spaces.EVADER_OBS_FIELDS`);
+    ``r`` is hypot(x, y) if the caller has it."""
     x, y = q[:, 0], q[:, 1]
-    r = np.hypot(x, y)
+    if r is None:
+        r = np.hypot(x, y)
     safe = np.where(r > 0.0, r, 1.0)
     out = np.empty((len(q), sp.N_EVADER_OBS), dtype=np.float32)
     out[:, 0] = x
@@ -208,8 +216,8 @@ class _GameVectorEnv(VectorEnv):
         a = np.asarray(actions, dtype=float)
         if a.shape != (self.num_envs, 2):
             raise ValueError(f"{self.learner}: actions must have shape ({self.num_envs}, 2), got {a.shape}")
-        bad = ~np.all(np.isfinite(a), axis=1)
-        if np.any(bad):
+        if not np.isfinite(a).all():
+            bad = ~np.all(np.isfinite(a), axis=1)
             raise ValueError(
                 f"{self.learner}: actions must be finite; sub-envs {np.flatnonzero(bad)[:10].tolist()} are not"
             )
@@ -325,12 +333,13 @@ class EvaderVectorEnv(_GameVectorEnv):
         u = np.clip(self.opponent.act(self.games), -vp, vp)
         v = a * ve
         n = np.hypot(v[:, 0], v[:, 1])
-        v = np.where((n > ve)[:, None], v * (ve / np.where(n > 0, n, 1.0))[:, None], v)
+        over = np.flatnonzero(n > ve)
+        v[over] *= (ve / n[over])[:, None]  # spaces.evader_action_to_velocity: onto the disc of radius Ve
         return u, v
 
     def _observations(self) -> np.ndarray:
         g = self.games
-        return evader_vectors(g.q, g.last_u, g.t, g.region, self.params, self.max_time)
+        return evader_vectors(g.q, g.last_u, g.t, g.region, self.params, self.max_time, g.r)
 
 
 class PursuerVectorEnv(_GameVectorEnv):

@@ -108,9 +108,10 @@ def ours_env(pursuer_obs: str, camera: str = "conventional", render: bool = Fals
 
 def vector_rate(n: int, learner: str, budget: float) -> float:
     """Game-steps per second of the native vector env (random actions for the learner)."""
+    from policies.batched import BatchFeedbackPursuer, BatchRandomEvader
     from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
 
-    env = EvaderVectorEnv(n) if learner == "evader" else PursuerVectorEnv(n)
+    env = EvaderVectorEnv(n, BatchFeedbackPursuer) if learner == "evader" else PursuerVectorEnv(n, BatchRandomEvader)
     env.reset(seed=0)
     env.action_space.seed(0)
     rate = batched_rate(env.step, [env.action_space.sample() for _ in range(8)], n, budget)

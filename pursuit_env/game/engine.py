@@ -234,6 +234,28 @@ class Game:
 # --- the step over N games --------------------------------------------------------------------------------
 
 
+def _capture_times(
+    pose: np.ndarray,
+    evader: np.ndarray,
+    nu: np.ndarray,
+    omega: np.ndarray,
+    v_world: np.ndarray,
+    duration: np.ndarray,
+    near: np.ndarray,
+    l: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The step lengths (duration, or the exact crossing time) and the captured mask of the ``near`` games."""
+    step = duration.copy()
+    captured = np.zeros(len(pose), dtype=bool)
+    g = np.flatnonzero(near)
+    if g.size:
+        tc = kin.first_capture_time(pose[g], nu[g], omega[g], evader[g], v_world[g], duration[g], l)
+        hit = np.isfinite(tc)
+        step[g[hit]] = tc[hit]
+        captured[g[hit]] = True
+    return step, captured
+
+
 def zoh_step_batch(
     pose: np.ndarray,
     evader: np.ndarray,
@@ -255,17 +277,7 @@ def zoh_step_batch(
     near = d0 - speed * duration <= params.l * (1.0 + CAPTURE_MARGIN)
     if check is not None:
         near &= check
-    step = duration.copy()
-    captured = np.zeros(len(pose), dtype=bool)
-    near_idx = np.flatnonzero(near)
-    if near_idx.size:
-        # first_capture_time takes one step length: group the near games by theirs (dt, or the remainder).
-        for d in np.unique(duration[near_idx]):
-            g = near_idx[duration[near_idx] == d]
-            tc = kin.first_capture_time(pose[g], nu[g], omega[g], evader[g], v_world[g], float(d), params.l)
-            hit = np.isfinite(tc)
-            step[g[hit]] = tc[hit]
-            captured[g[hit]] = True
+    step, captured = _capture_times(pose, evader, nu, omega, v_world, duration, near, params.l)
     new_pose = kin.ddr_pose_after(pose, nu, omega, step)
     new_evader = evader + v_world * step[:, None]
     return new_pose, new_evader, v_world, step, captured
@@ -274,8 +286,10 @@ def zoh_step_batch(
 class BatchGame:
     """N games' states as arrays and their step: `Game` batched, the engine of the native vector env.
 
-    Arrays: `pose` (N, 3), `evader` (N, 2), `t`, `k`, `last_u` (N, 2), the reduced states `q` (N, 2) and their
-    Theorem 1 `region` (N,) int8. The evader's body heading is not tracked (no camera in the vector env).
+    Arrays: `pose` (N, 3), `evader` (N, 2), `t`, `k`, `last_u` (N, 2), the reduced states `q` (N, 2), their
+    distances `r` and Theorem 1 `region` (N,) int8. The step is `zoh_step_batch`'s arithmetic, written out so
+    that what one step computes (the heading's sine and cosine, the distance) serves the next. The evader's
+    body heading is not tracked (no camera in the vector env).
     """
 
     def __init__(self, num_games: int, params: GameParams, dt: float, max_time: float) -> None:
@@ -288,17 +302,31 @@ class BatchGame:
         self.pose = np.zeros((N, 3))
         self.evader = np.zeros((N, 2))
         self.q = np.zeros((N, 2))
+        self.r = np.zeros(N)
         self.t = np.zeros(N)
         self.k = np.zeros(N, dtype=np.int64)
         self.last_u = np.zeros((N, 2))
         self.region = np.zeros(N, dtype=np.int8)
+        self._sin = np.ones(N)
+        self._cos = np.zeros(N)
 
     def reset_games(self, idx: np.ndarray, starts: np.ndarray) -> None:
-        """Start the games ``idx`` from the reduced-space ``starts`` (len(idx), 2)."""
+        """Start the games ``idx`` from the reduced-space ``starts`` (len(idx), 2), as `Game.reset_state` does."""
         self.pose[idx] = START_POSE
         self.evader[idx] = starts
-        self.q[idx] = kin.world_to_reduced(self.pose[idx], starts)
-        self.region[idx] = partition.classify(self.q[idx], self.params)
+        self._sin[idx] = math.sin(START_POSE[2])
+        self._cos[idx] = math.cos(START_POSE[2])
+        if len(idx) <= 16:  # the usual autoreset of a few games: the float path is cheaper than numpy's calls
+            for i, start in zip(np.asarray(idx).reshape(-1).tolist(), np.asarray(starts).tolist(), strict=True):
+                x, y = world_to_reduced_floats(START_POSE, start)
+                self.q[i] = x, y
+                self.r[i] = math.hypot(x, y)
+                self.region[i] = partition.classify_state(x, y, self.params)
+        else:
+            q = kin.world_to_reduced(self.pose[idx], starts)
+            self.q[idx] = q
+            self.r[idx] = np.hypot(q[:, 0], q[:, 1])
+            self.region[idx] = partition.classify(q, self.params, r=self.r[idx])
         self.t[idx] = 0.0
         self.k[idx] = 0
         self.last_u[idx] = 0.0
@@ -310,15 +338,42 @@ class BatchGame:
 
         ``check`` limits the capture test to those games (the vector env skips the games it resets).
         """
+        params = self.params
         duration = np.minimum(self.dt, self.max_time - self.t)
-        self.pose, self.evader, _, step, captured = zoh_step_batch(
-            self.pose, self.evader, wheel_speeds, velocity_reduced, duration, self.params, check
-        )
+        s, c = self._sin, self._cos
+        v0, v1 = velocity_reduced[:, 0], velocity_reduced[:, 1]
+        v_world = np.empty_like(velocity_reduced)
+        v_world[:, 0] = v0 * s + v1 * c  # kin.reduced_vector_to_world
+        v_world[:, 1] = -v0 * c + v1 * s
+        u0, u1 = wheel_speeds[:, 0], wheel_speeds[:, 1]
+        nu = 0.5 * (u0 + u1)  # kin.wheel_speeds_to_twist
+        omega = (u1 - u0) / (2.0 * params.b)
+        speed = np.abs(nu) + np.hypot(v0, v1)
+        near = self.r - speed * duration <= params.l * (1.0 + CAPTURE_MARGIN)
+        if check is not None:
+            near &= check
+        step, captured = _capture_times(self.pose, self.evader, nu, omega, v_world, duration, near, params.l)
+        # kin.ddr_pose_after and the evader's segment, in place
+        pose, evader = self.pose.copy(), self.evader.copy()
+        half = 0.5 * omega * step
+        chord = nu * step * np.sinc(half / np.pi)
+        mid = pose[:, 2] + half
+        pose[:, 0] += chord * np.cos(mid)
+        pose[:, 1] += chord * np.sin(mid)
+        pose[:, 2] += 2.0 * half
+        evader += v_world * step[:, None]
+        self.pose, self.evader = pose, evader
+        self._sin, self._cos = s, c = np.sin(pose[:, 2]), np.cos(pose[:, 2])
+        dx, dy = evader[:, 0] - pose[:, 0], evader[:, 1] - pose[:, 1]
+        q = np.empty_like(self.q)
+        q[:, 0] = dx * s - dy * c  # kin.world_to_reduced
+        q[:, 1] = dx * c + dy * s
+        self.q = q
+        self.r = np.hypot(q[:, 0], q[:, 1])
         self.t = self.t + step
         self.k += 1
         self.last_u = wheel_speeds
-        self.q = kin.world_to_reduced(self.pose, self.evader)
-        self.region = partition.classify(self.q, self.params)
+        self.region = partition.classify(q, params, r=self.r)
         self.region[captured] = partition.REGION_CAPTURED  # r may round a hair above l at the crossing
         truncated = ~captured & (self.k >= self.n_max)
         return step, captured, truncated

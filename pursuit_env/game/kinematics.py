@@ -135,47 +135,74 @@ def first_capture_time(
     omega: ArrayLike,
     evader_position: ArrayLike,
     velocity_world: ArrayLike,
-    dt: float,
+    dt: ArrayLike,
     l: float,
     *,
     samples: int = 16,
-    iterations: int = 60,
+    iterations: int = 40,
 ) -> np.ndarray:
     """First time in (0, dt] at which the distance drops to l during a zero-order-hold step, else NaN.
 
-    The distance along the exact arc/segment motion is sampled at ``samples`` points and the first
-    bracketing interval is bisected to machine precision, so the capture time is the continuous-time
-    crossing, not a multiple of dt. (A dip below l and back between two samples, 1/16 of a step apart,
-    is missed; at the game's speeds it would be shallower than 1e-6 m.) Vectorized over leading axes.
+    The squared distance f(t) + l^2 = |e(t) - p(t)|^2 along the exact arc/segment motion is sampled at
+    ``samples`` points; in the first interval that brackets the crossing, a safeguarded Newton iteration on f
+    (f' from the exact velocities: ve and nu (cos, sin)(theta + omega t); a bisection step wherever Newton
+    leaves the bracket) converges to the crossing within the round-off of the distance (~1e-15 s) in 2-4
+    steps: the capture time is the continuous-time crossing, not a multiple of dt. (A dip below l and back
+    between two samples, 1/16 of a step apart, is missed; at the game's speeds it would be shallower than
+    1e-6 m.) Already inside (d(0) < l) gives 0. Vectorized over leading axes; ``dt`` may be one per game.
     """
     pose = np.asarray(pursuer_pose, dtype=float)
-    e0 = np.asarray(evader_position, dtype=float)
-    ve = np.asarray(velocity_world, dtype=float)
-    nu = np.broadcast_to(np.asarray(nu, dtype=float), pose.shape[:-1])
-    omega = np.broadcast_to(np.asarray(omega, dtype=float), pose.shape[:-1])
+    lead = pose.shape[:-1]
+    pose = pose.reshape(-1, 3)
+    e0 = np.broadcast_to(np.asarray(evader_position, dtype=float), lead + (2,)).reshape(-1, 2)
+    ve = np.broadcast_to(np.asarray(velocity_world, dtype=float), lead + (2,)).reshape(-1, 2)
+    n = np.broadcast_to(np.asarray(nu, dtype=float), lead).reshape(-1)
+    w = np.broadcast_to(np.asarray(omega, dtype=float), lead).reshape(-1)
+    dt = np.broadcast_to(np.asarray(dt, dtype=float), lead).reshape(-1)
+    th = pose[:, 2]
+    # the evader relative to the pursuer's start: about l, so the residual's round-off is about ulp(l)
+    ex, ey = e0[:, 0] - pose[:, 0], e0[:, 1] - pose[:, 1]
+    vx, vy = ve[:, 0], ve[:, 1]
+    l2 = l * l
 
-    def distance(t: np.ndarray) -> np.ndarray:
-        p = ddr_pose_after(pose[..., None, :], nu[..., None], omega[..., None], t)
-        e = e0[..., None, :] + ve[..., None, :] * t[..., None]
-        return np.hypot(e[..., 0] - p[..., 0], e[..., 1] - p[..., 1])
+    def residual(t: np.ndarray, i: np.ndarray | tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(e - p)(t) of the games ``i`` (an index; t broadcast against them) and half the turn by t."""
+        half = 0.5 * w[i] * t
+        chord = n[i] * t * np.sinc(half / np.pi)
+        mid = th[i] + half
+        return ex[i] + vx[i] * t - chord * np.cos(mid), ey[i] + vy[i] * t - chord * np.sin(mid), half
 
-    ts = np.linspace(0.0, dt, samples + 1)
-    d = distance(np.broadcast_to(ts, pose.shape[:-1] + ts.shape))
-    below = d < l
-    below[..., 0] = False
-    hit = below.any(axis=-1)
-    k = np.argmax(below, axis=-1)
-    lo = np.where(hit, ts[np.maximum(k - 1, 0)], np.nan)
-    hi = np.where(hit, ts[k], np.nan)
-    already = d[..., 0] < l
-    lo = np.where(already, 0.0, lo)
-    hi = np.where(already, 0.0, hi)
-    if not np.any(hit & ~already):
-        return hi
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        dm = distance(np.nan_to_num(mid)[..., None])[..., 0]
-        inside = dm < l
-        hi = np.where(inside, mid, hi)
-        lo = np.where(inside, lo, mid)
-    return hi
+    ts = np.arange(samples + 1) * (dt / samples)[:, None]  # np.linspace(0, dt, samples + 1) per game
+    ts[:, -1] = dt
+    rx, ry, _ = residual(ts, (slice(None), None))
+    f_grid = rx * rx + ry * ry - l2
+    below = f_grid < 0.0
+    already = below[:, 0]
+    below[:, 0] = False
+    hit = below.any(axis=1) & ~already
+    out = np.where(already, 0.0, np.nan)
+    if np.any(hit):
+        rows = np.flatnonzero(hit)
+        k = np.argmax(below[rows], axis=1)
+        lo, hi = ts[rows, k - 1], ts[rows, k]
+        f_lo, f_hi = f_grid[rows, k - 1], f_grid[rows, k]
+        t = lo + f_lo / (f_lo - f_hi) * (hi - lo)  # the secant of f in the bracket
+        tol = 1e-12 * dt[rows]  # quadratic convergence: one step below this is at the round-off
+        for _ in range(iterations):
+            rx, ry, half = residual(t, rows)
+            f = rx * rx + ry * ry - l2
+            inside = f < 0.0
+            hi = np.where(inside, t, hi)
+            lo = np.where(inside, lo, t)
+            heading = th[rows] + 2.0 * half
+            slope = 2.0 * (rx * (vx[rows] - n[rows] * np.cos(heading)) + ry * (vy[rows] - n[rows] * np.sin(heading)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_new = t - f / slope
+            # Outside the bracket (or no slope): a bisection step instead.
+            t_new = np.where((t_new >= lo) & (t_new <= hi), t_new, 0.5 * (lo + hi))
+            done = np.abs(t_new - t) <= tol
+            t = t_new
+            if np.all(done):
+                break
+        out[rows] = t
+    return out.reshape(lead)

@@ -17,7 +17,11 @@ from pursuit_env.params import GameParams
 
 
 def feedback_wheel_speeds(
-    reduced_state: np.ndarray, params: GameParams, dt: float, dispersal_sign: np.ndarray | float = 1.0
+    reduced_state: np.ndarray,
+    params: GameParams,
+    dt: float,
+    dispersal_sign: np.ndarray | float = 1.0,
+    region: np.ndarray | None = None,
 ) -> np.ndarray:
     """Theorem 1 / Table 1 as a sampled-data law, vectorized over states (..., 2) -> wheel speeds (..., 2).
 
@@ -26,12 +30,14 @@ def feedback_wheel_speeds(
     the evader on the axis is less than one step of full rotation, rotate by exactly that angle and drive
     with what Eq. 3 leaves (|nu| = Vp - b|omega|): the universal surface is a sliding surface and a plain
     bang-bang law chatters around it (ERRATA). ``dispersal_sign`` (+1 front, -1 back) chooses the side for
-    states on the dispersal surface y = 0, where the caller randomizes.
+    states on the dispersal surface y = 0, where the caller randomizes. ``region``, if given, is
+    `partition.classify` of the states, already computed by the caller (the batched engine keeps it).
     """
     q = np.asarray(reduced_state, dtype=float)
     folded, sx, sy = partition.fold_to_first_quadrant(q)
     sy = np.where(q[..., 1] == 0, np.asarray(dispersal_sign, dtype=float), sy)
-    region = partition.classify(q, params)
+    if region is None:
+        region = partition.classify(q, params)
     needed = np.arctan2(folded[..., 0], folded[..., 1])
     full = params.omega_max
     turn = np.where(needed < full * dt, needed / dt, full)

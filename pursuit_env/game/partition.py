@@ -86,18 +86,36 @@ def in_region_one(reduced_state: np.ndarray, params: GameParams) -> np.ndarray:
         return (np.abs(s) <= params.S + 1e-12) & (tau <= switching_retro_time(s, params) + 1e-12)
 
 
-def classify(reduced_state: np.ndarray, params: GameParams) -> np.ndarray:
+def region_one_box(params: GameParams) -> tuple[float, float, float]:
+    """(x_max, y_min, y_max) of a box around quadrant 1's Region I, with room for the classifier's tolerances.
+
+    Region I is made of the segments from the usable part C(s) = l (sin s, cos s), |s| <= S, towards the focal
+    point F = (0, y_c) (Lemma 8), so it lies in their convex hull: x <= l sin S, l cos S <= y <= y_c.
+    """
+    pad = 1e-6 * params.l
+    return params.l * math.sin(params.S) + pad, params.l * math.cos(params.S) - pad, params.y_c + pad
+
+
+def classify(reduced_state: np.ndarray, params: GameParams, r: np.ndarray | None = None) -> np.ndarray:
     """Theorem 1 as a vectorized classifier: REGION_CAPTURED (r < l), REGION_STRAIGHT or REGION_ROTATE.
 
     All four quadrants are handled by folding (the DDR drives backward towards an evader behind it).
     The universal surface (x = 0) and Region I are R_S; everything else outside the capture circle is R_R,
-    including the dispersal surface y = 0 (merged into R_R, Sec. 3).
+    including the dispersal surface y = 0 (merged into R_R, Sec. 3). Region I's test runs only inside
+    `region_one_box`. ``r``, if given, is the states' distance hypot(x, y), already computed by the caller.
     """
-    folded, _, _ = fold_to_first_quadrant(reduced_state)
-    r = np.hypot(folded[..., 0], folded[..., 1])
-    straight = (folded[..., 0] == 0) | in_region_one(folded, params)
+    q = np.asarray(reduced_state, dtype=float)
+    shape = q.shape[:-1]
+    q = q.reshape(-1, 2)
+    ax, ay = np.abs(q[:, 0]), np.abs(q[:, 1])
+    r = np.hypot(ax, ay) if r is None else np.reshape(r, -1)
+    x_max, y_min, y_max = region_one_box(params)
+    straight = ax == 0
+    box = (ax <= x_max) & (ay >= y_min) & (ay <= y_max)
+    if np.any(box):
+        straight[box] |= in_region_one(np.stack([ax[box], ay[box]], axis=-1), params)
     region = np.where(straight, REGION_STRAIGHT, REGION_ROTATE)
-    return np.where(r < params.l, REGION_CAPTURED, region).astype(np.int8)
+    return np.where(r < params.l, REGION_CAPTURED, region).astype(np.int8).reshape(shape)
 
 
 @functools.lru_cache(maxsize=64)
