@@ -1,0 +1,253 @@
+"""The visual pursuer's decision (Sec. 4, Algorithm 1 steps 7-8, Theorem 1): ``VisualPursuer`` and ``join_truth``.
+
+``VisualPursuer.act`` checks the image, takes the frame's status and estimate from the tracking
+(``policies.visual.tracking``) and chooses the control from the status: Theorem 1
+(``pursuit_env.game.law.feedback_control``) on the filtered state; drive straight (+Vp, +Vp) when the view is
+degenerate (step 7); Theorem 1 on the predicted range and the measured bearing when too few markers are seen, on the
+filter's prediction when the estimate failed or was rejected; rotate in place towards the last sighting when no
+marker is seen. The constructor's checks, ``reset`` (which runs Algorithm 1's initialization,
+``policies.visual.sensor``) and the episode record are here too; the sensor and tracking methods come from
+``SensorMixin`` and ``TrackingMixin``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from policies.base import PolicyBase
+from policies.visual.kalman import EvaderFilter, FilterConfig
+from policies.visual.sensor import DEFAULT_AUX_FRAMES, DEFAULT_NOISE, SensorMixin, _check_distance, _make_camera
+from policies.visual.tracking import (
+    ESTIMATORS,
+    STATUS_DEGENERATE,
+    STATUS_FAILED,
+    STATUS_FEW_MARKERS,
+    STATUS_OK,
+    STATUS_REJECTED,
+    TrackingMixin,
+)
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, PinholeCamera
+from pursuit_env.game.law import feedback_control
+from pursuit_env.params import GameParams
+from pursuit_env.vision.calibration import RefinedCalibration
+from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
+from pursuit_env.vision.trifocal import TrifocalEstimator
+
+DEFAULT_BOUNDARY_LAYER = 0.3
+"""Half-width of the law's boundary layer about the universal surface, in units of ``bearing_std`` (one
+marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader games measured best (docs/visual.md)."""
+
+# --------------------------------------------------------------------------------------------------
+# The pursuer
+# --------------------------------------------------------------------------------------------------
+
+
+class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
+    """Theorem 1 on the evader state estimated from images with the 1D trifocal tensor (Algorithm 1).
+
+    Args:
+        camera: "conventional" (pinhole, half-FOV 65 deg > S), "conventional-narrow" (40 deg),
+            "omnidirectional", or a camera model.
+        estimator: a name of ``ESTIMATORS``: "constrained-linear" (default: the Eq. 26-structured estimate,
+            as accurate in play as with Gauss-Newton and 3x faster), "constrained" (+ Gauss-Newton), "svd"
+            (the paper's), "svd-refined".
+        pattern: the evader's marker pattern (default: ``MarkerPattern()``, 0.9 m, 9 markers).
+        noise: image noise of the sensor (default 0.5 px; ``None`` for noise-free images).
+        d_e, d_i: Algorithm 1's distances: I2 at d_e, I1 at d_e + d_i in front of the evader (1 m, 1 m).
+        aux_frames: images averaged per auxiliary view at initialization.
+        filter: a ``FilterConfig`` for the Kalman filter, or ``None`` for the paper's memoryless estimate.
+        intrinsics: ``None`` (the conventional camera's true (fx, u0)), ``(fx, u0)``, or ``"self-calibrate"``:
+            Algorithm 1 step 3 at every reset, from the auxiliary views plus the recipe's six in-place turns
+            (``recommended_third_views``) and a bundle adjustment (``refine_calibration``); a calibration that
+            fails raises ``CalibrationError``. Conventional cameras only.
+        e_threshold: the transfer-error threshold of Algorithm 1 (rad).
+        boundary_layer: half-width of the law's boundary layer about the universal surface in units of
+            ``bearing_std`` (``feedback_control``; 0 for Theorem 1 exactly on the estimate).
+    """
+
+    observation_kind = "image"
+
+    def __init__(
+        self,
+        camera: str | Camera = "conventional",
+        estimator: str = "constrained-linear",
+        *,
+        pattern: MarkerPattern | None = None,
+        noise: ImageNoise | None = DEFAULT_NOISE,
+        d_e: float = 1.0,
+        d_i: float = 1.0,
+        aux_frames: int = DEFAULT_AUX_FRAMES,
+        filter: FilterConfig | None = FilterConfig(),  # noqa: A002, B008 - the paper's word; a frozen dataclass
+        intrinsics: tuple[float, float] | str | None = None,
+        e_threshold: float | None = None,
+        boundary_layer: float = DEFAULT_BOUNDARY_LAYER,
+    ) -> None:
+        self.camera = _make_camera(camera)
+        if isinstance(boundary_layer, bool) or not isinstance(boundary_layer, (int, float)) or not (
+            math.isfinite(boundary_layer) and boundary_layer >= 0
+        ):
+            raise ValueError(f"VisualPursuer: boundary_layer must be a finite number >= 0, got {boundary_layer!r}")
+        self.boundary_layer = float(boundary_layer)
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"VisualPursuer: estimator must be one of {sorted(ESTIMATORS)}, got {estimator!r}")
+        self.estimator_name = estimator
+        self.pattern = pattern if pattern is not None else MarkerPattern()
+        if not isinstance(self.pattern, MarkerPattern):
+            raise ValueError(f"VisualPursuer: pattern must be a MarkerPattern, got {type(pattern).__name__}")
+        if noise is not None and not isinstance(noise, ImageNoise):
+            raise ValueError(f"VisualPursuer: noise must be an ImageNoise or None, got {type(noise).__name__}")
+        self.sensor = MarkerSensor(self.camera, self.pattern, noise)
+        self.d_e = _check_distance(d_e, "d_e")
+        self.d_i = _check_distance(d_i, "d_i")
+        if isinstance(aux_frames, bool) or not isinstance(aux_frames, int) or aux_frames < 1:
+            raise ValueError(f"VisualPursuer: aux_frames must be a positive int, got {aux_frames!r}")
+        self.aux_frames = aux_frames
+        if filter is not None and not isinstance(filter, FilterConfig):
+            raise ValueError(f"VisualPursuer: filter must be a FilterConfig or None, got {filter!r}")
+        self.filter_config = filter
+        self.conventional = isinstance(self.camera, PinholeCamera)
+        self.self_calibrate = isinstance(intrinsics, str)
+        self.calibration: RefinedCalibration | None = None
+        if self.self_calibrate:
+            if intrinsics != "self-calibrate":
+                raise ValueError(
+                    f"VisualPursuer: intrinsics must be None, (fx, u0) or 'self-calibrate', got {intrinsics!r}"
+                )
+            if not self.conventional:
+                raise ValueError("VisualPursuer: self-calibration applies to the conventional camera only")
+            if self.camera.mount_offset != 0.0:
+                raise ValueError("VisualPursuer: self-calibration turns the camera in place: it needs mount_offset 0")
+            self.intrinsics = None  # set at reset, from the calibration views
+        elif intrinsics is None:
+            self.intrinsics = (float(self.camera.fx), float(self.camera.u0)) if self.conventional else None
+        else:
+            if not self.conventional:
+                raise ValueError("VisualPursuer: intrinsics (fx, u0) apply to the conventional camera only")
+            fx, u0 = (float(v) for v in intrinsics)
+            if not (math.isfinite(fx) and fx > 0 and math.isfinite(u0)):
+                raise ValueError(f"VisualPursuer: intrinsics must be (fx > 0, u0) finite, got {intrinsics!r}")
+            self.intrinsics = (fx, u0)
+        method, refine = ESTIMATORS[estimator]
+        kwargs: dict[str, Any] = {} if e_threshold is None else {"e_threshold": float(e_threshold)}
+        # The structured estimator's degenerate case is tested directly (coincides_with_auxiliary_view), so
+        # Algorithm 1's transfer error is computed only for the paper's SVD tensor, which needs it.
+        self.estimator = TrifocalEstimator(
+            self.d_e, self.d_i, method=method, refine=refine, report_transfer_error=method == "svd", **kwargs
+        )
+        self.detector = MarkerDetector.from_pattern(self.pattern)
+        self.tracker = MarkerTracker(self.detector)
+        self.filter = EvaderFilter(filter) if filter is not None else None
+        self._aux_key: tuple | None = None
+
+    def __repr__(self) -> str:
+        kind = "conventional" if self.conventional else "omnidirectional"
+        return f"VisualPursuer(camera={kind!r}, estimator={self.estimator_name!r})"
+
+    def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        super().reset(params, rng, dt)
+        init_rng, self._law_rng = rng.spawn(2)
+        self.initialize(init_rng)
+        self._sigma_b = self.bearing_std
+        self._boundary_layer_rad = self.boundary_layer * self._sigma_b
+        self.tracker.reset()
+        if self.filter is not None:
+            self.filter.reset()
+        self.pose = (0.0, 0.0, math.pi / 2)  # odometry: the pursuer's own frame
+        self._last_seen: tuple[float, float] | None = None  # odometry-frame position of the last estimate
+        self._log: dict[str, list] = {k: [] for k in ("raw", "state", "status", "n_visible", "E", "u")}
+
+    # --- the control loop (Algorithm 1, steps 6-9) ---------------------------------------------------
+
+    def _law(self, q: tuple[float, float]) -> tuple[float, float]:
+        x, y = float(q[0]), float(q[1])
+        sign = 1.0
+        if y == 0.0:
+            sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
+        return feedback_control(x, y, self.params, self.dt, sign, self._boundary_layer_rad)
+
+    def _rotate_towards(self, q: tuple[float, float] | None) -> tuple[float, float]:
+        """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""
+        side = -1.0 if q is None or q[0] < 0 else 1.0  # x > 0: evader on the right, turn clockwise
+        w = self.params.b * self.params.omega_max  # wheel speed of a full-rate turn (= Vp)
+        return side * w, -side * w
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        image = observation
+        if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+            raise ValueError(
+                f"VisualPursuer.act needs a uint8 (H, W, 3) image, got {getattr(image, 'dtype', type(image))} "
+                f"{getattr(image, 'shape', '')}"
+            )
+        if image.shape[:2] != (self.camera.height, self.camera.width):
+            raise ValueError(
+                f"VisualPursuer.act: image is {image.shape[1]}x{image.shape[0]}, "
+                f"the camera is {self.camera.width}x{self.camera.height}"
+            )
+        status, raw, E, pixels, visible, n_visible = self._measure(image)
+        nan2 = (math.nan, math.nan)
+
+        vp = self.params.v_pursuer
+        status, q = self._fuse(status, raw)
+
+        if status in (STATUS_OK, STATUS_REJECTED):
+            u = self._law(q)
+        elif status == STATUS_DEGENERATE:
+            u = (vp, vp)  # Algorithm 1, step 7
+            q = nan2
+        elif status == STATUS_FEW_MARKERS:
+            t = float(np.mean(self._bearings(pixels[visible])))
+            pred = self._predicted_state()
+            r = math.hypot(*pred) if pred is not None else 2.0 * self.params.l
+            q = (r * math.sin(t), r * math.cos(t) + self.camera.mount_offset)
+            u = self._law(q)
+        elif status == STATUS_FAILED:
+            q = self._predicted_state()
+            u = self._law(q) if q is not None else (vp, vp)
+            q = q if q is not None else nan2
+        else:  # out of view
+            q = self._predicted_state()
+            u = self._rotate_towards(q)
+            q = q if q is not None else nan2
+        u1, u2 = min(max(float(u[0]), -vp), vp), min(max(float(u[1]), -vp), vp)
+
+        log = self._log
+        log["raw"].append(raw)
+        log["state"].append(q)
+        log["status"].append(status)
+        log["n_visible"].append(n_visible)
+        log["E"].append(E)
+        log["u"].append((u1, u2))
+        # odometry and the filter's prediction to the next frame, from the pursuer's own command
+        self._advance(u1, u2)
+        return np.array((u1, u2))
+
+    def episode_record(self) -> dict[str, np.ndarray]:
+        """Per step (one row per act call): ``raw`` (the estimator's reduced state, NaN if none),
+        ``state`` (what the law used), ``status`` (STATUS_*), ``n_visible``, ``E`` (transfer error) and
+        ``u`` (wheel speeds). The true state is not here: the pursuer never sees it (see join_truth)."""
+        log = self._log
+        n = len(log["status"])
+        return {
+            "raw": np.array(log["raw"]).reshape(n, 2),
+            "state": np.array(log["state"]).reshape(n, 2),
+            "status": np.array(log["status"], dtype=np.int8),
+            "n_visible": np.array(log["n_visible"], dtype=np.int16),
+            "E": np.array(log["E"], dtype=float),
+            "u": np.array(log["u"]).reshape(n, 2),
+        }
+
+
+def join_truth(episode: Any) -> dict[str, np.ndarray]:
+    """The visual pursuer's record of ``episode`` joined with the simulator's true reduced state (evaluation
+    only): adds ``true`` (T, 2), ``error_raw``, ``error`` (m) and ``range`` (m) per step."""
+    rec = dict(episode.extras["pursuer"])
+    n = len(rec["status"])
+    true = np.asarray(episode.reduced_state[:n], dtype=float)
+    rec["true"] = true
+    rec["range"] = np.hypot(true[:, 0], true[:, 1])
+    rec["error_raw"] = np.hypot(*(rec["raw"] - true).T)
+    rec["error"] = np.hypot(*(rec["state"] - true).T)
+    return rec
