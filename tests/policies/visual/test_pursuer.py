@@ -136,7 +136,7 @@ def test_fixed_pursuer_of_the_evader_env_and_the_parallel_env() -> None:
     penv = parallel_env(pursuer_obs="image", camera="omnidirectional", start=(1.5, 0.75), noise=ImageNoise(0.5))
     penv.reset(seed=0)
     vp = VisualPursuer("omnidirectional", aux_frames=AUX)
-    vp.reset(penv.game.params, penv.game.p_rng, penv.game.dt)
+    vp.reset(penv.world.params, penv.world.p_rng, penv.world.dt)
     for _ in range(20):
         obs = penv.policy_observation("pursuer_0")
         u = vp.act(obs).astype(np.float32)
