@@ -8,7 +8,6 @@ exactly the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -50,25 +49,6 @@ DEFAULT_START_RADIUS_MAX = 5.0
 """Random starts are at most this far (m) from the pursuer."""
 
 
-# --- the Theorem 1 partition on one state, as plain floats -------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RegionConstants:
-    """The parameters `region_code` classifies with (kept for callers that precompute them)."""
-
-    params: GameParams
-
-    @classmethod
-    def of(cls, params: GameParams) -> RegionConstants:
-        return cls(params)
-
-
-def region_code(x: float, y: float, k: RegionConstants) -> int:
-    """`partition.classify` (Theorem 1) for one state on plain floats: `partition.classify_state`."""
-    return partition.classify_state(x, y, k.params)
-
-
 # --- evader observation ----------------------------------------------------------------------------------
 
 
@@ -106,7 +86,7 @@ def evader_observation_vector(obs: dict[str, Any], params: GameParams, max_time:
     if q.shape != (2,) or u.shape != (2,):
         raise ValueError(f"reduced_state and last_wheel_speeds must have shape (2,), got {q.shape}, {u.shape}")
     x, y = float(q[0]), float(q[1])
-    region = region_code(x, y, RegionConstants.of(params))
+    region = partition.classify_state(x, y, params)
     return evader_vector_from_values(x, y, float(u[0]), float(u[1]), float(obs["time"]), region, params, max_time)
 
 
@@ -208,7 +188,6 @@ __all__ = [
     "EVADER_OBS_FIELDS",
     "PURSUER",
     "PURSUER_OBS_KINDS",
-    "RegionConstants",
     "bearings_from_observation",
     "bearings_observation",
     "evader_action_space",
@@ -217,5 +196,4 @@ __all__ = [
     "evader_observation_vector",
     "pursuer_action_space",
     "pursuer_state_space",
-    "region_code",
 ]

@@ -1,9 +1,11 @@
 """Throughput benchmark: every figure is a ratio against a peer measured in the same run.
 
 ``pursuit-env benchmark speed [--quick] [--out results/speed]``. It pins itself to one thread (OpenCV, BLAS)
-so that "steps per second" means on one core. Peers: mpe2's ``simple_tag_v3`` (PettingZoo parallel API, random
-actions), VMAS's ``simple_tag`` at the same batch size when VMAS is installed, and our own step written as
-plain batched numpy (the floor of the native vector env).
+so that "steps per second" means on one core. Peers: mpe2's ``simple_tag`` (``simple_tag_v4`` in mpe2 >= 1.2,
+``simple_tag_v3`` before; the table names the version; PettingZoo parallel API, random actions), VMAS's
+``simple_tag`` at the same batch size when VMAS is installed, and our own step written as plain batched numpy
+(the floor of the native vector env). A goal against a peer that is not installed is reported as not measured,
+never as met; `pip install 'pursuit-env[bench]'` installs the pinned peers.
 """
 
 from __future__ import annotations
@@ -29,9 +31,13 @@ GOALS = {
     "parallel_state_vs_mpe2": 10.0,
     "parallel_image_steps_per_s": 3000.0,
     "parallel_image_vs_mpe2_rgb": 5.0,
-    "vector_feedback_100k_vs_floor": 1 / 3,
+    "vector_feedback_vs_floor": 0.5,
     "visual_fps": 2000.0,
 }
+"""The project's speed goals; a goal that compares with a peer is *not measured* when the peer is missing."""
+
+VECTOR_GOAL_MIN_GAMES = 1000
+"""The vector env's goal (>= 0.5x the plain-numpy floor with the feedback law in the loop) holds at every N >= this."""
 
 
 def machine() -> str:
@@ -45,6 +51,9 @@ def machine() -> str:
         pass
     return f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}, numpy {np.__version__}"
 
+
+NOT_MEASURED = "not measured (peer missing)"
+"""What a goal that compares with a missing peer reports: never "met"."""
 
 TIMING_WINDOWS = 5
 """A figure is the best of this many windows of budget / TIMING_WINDOWS seconds (peers alike): on a shared
@@ -92,12 +101,34 @@ def parallel_rate(make_env: Callable[[], object], budget: float, render: bool = 
     return rate
 
 
+MPE2_TAG_VERSIONS = ("simple_tag_v4", "simple_tag_v3")
+"""mpe2's predator-prey env by its names, newest first (mpe2 1.2 renamed simple_tag_v3 to simple_tag_v4)."""
+
+
+def mpe2_tag() -> tuple[object, str] | None:
+    """mpe2's simple_tag module, whatever its version, and its name with mpe2's version; None without mpe2."""
+    import importlib
+    from importlib import metadata
+
+    for name in MPE2_TAG_VERSIONS:
+        try:
+            module = importlib.import_module(f"mpe2.{name}")
+        except ImportError:
+            continue
+        try:
+            version = metadata.version("mpe2")
+        except metadata.PackageNotFoundError:  # pragma: no cover - an uninstalled checkout of mpe2
+            version = "?"
+        return module, f"mpe2 {version} {name}"
+    return None
+
+
 def mpe2_env(render: bool) -> Callable[[], object] | None:
-    try:
-        from mpe2 import simple_tag_v3
-    except ImportError:
+    found = mpe2_tag()
+    if found is None:
         return None
-    return lambda: simple_tag_v3.parallel_env(render_mode="rgb_array" if render else None, max_cycles=10**9)
+    module = found[0]
+    return lambda: module.parallel_env(render_mode="rgb_array" if render else None, max_cycles=10**9)
 
 
 def ours_env(pursuer_obs: str, camera: str = "conventional", render: bool = False) -> Callable[[], object]:
@@ -255,10 +286,11 @@ def memory_per_env(make: Callable[[], object]) -> float:
 
 
 def memory_vector(n: int) -> float:
+    from policies.batched import BatchFeedbackPursuer
     from pursuit_env.envs.vector import EvaderVectorEnv
 
     tracemalloc.start()
-    env = EvaderVectorEnv(n)
+    env = EvaderVectorEnv(n, BatchFeedbackPursuer)
     env.reset(seed=0)
     for _ in range(3):
         env.step(env.action_space.sample())
@@ -307,6 +339,8 @@ def run(quick: bool) -> dict:
         )
 
     print("PettingZoo parallel env (one core, random actions)", flush=True)
+    tag = mpe2_tag()
+    mpe_name = tag[1] if tag else "mpe2 simple_tag (not installed)"
     mpe_plain, mpe_rgb = mpe2_env(False), mpe2_env(True)
     mpe = parallel_rate(mpe_plain, b) if mpe_plain else None
     mpe_r = parallel_rate(mpe_rgb, b, render=True, chunk=50) if mpe_rgb else None
@@ -315,47 +349,48 @@ def run(quick: bool) -> dict:
         "parallel env, state obs",
         state,
         "steps/s",
-        "mpe2 simple_tag_v3",
+        mpe_name,
         mpe,
         ">= 10x",
         (state / mpe >= GOALS["parallel_state_vs_mpe2"]) if mpe else None,
+        note="" if mpe else NOT_MEASURED,
     )
     for cam in ("conventional", "omnidirectional"):
         img = parallel_rate(ours_env("image", cam), b)
-        met = img >= GOALS["parallel_image_steps_per_s"] and (
-            mpe_r is None or img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"]
-        )
+        fast = img >= GOALS["parallel_image_steps_per_s"]
+        met = (fast and img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"]) if mpe_r else None
         row(
             f"parallel env, image obs 640x480 ({cam})",
             img,
             "steps/s",
-            "mpe2 simple_tag_v3 rgb_array",
+            f"{mpe_name} rgb_array",
             mpe_r,
             ">= 3,000 steps/s and >= 5x",
             met,
+            note="" if mpe_r else f"{NOT_MEASURED}; >= 3,000 steps/s: {'yes' if fast else 'no'}",
         )
     rgb = parallel_rate(ours_env("image", "conventional", render=True), b, render=True, chunk=50)
     row(
         "parallel env, image obs + rgb_array render",
         rgb,
         "steps/s",
-        "mpe2 simple_tag_v3 rgb_array",
+        f"{mpe_name} rgb_array",
         mpe_r,
         "(information)",
         None,
     )
 
     print("Native vector env (game-steps/s)", flush=True)
-    sizes = (1, 1000, 10_000) if quick else (1, 1000, 100_000)
+    sizes = (1, 1000, 10_000) if quick else (1, 1000, 10_000, 100_000)
     for n in sizes:
         for learner, feedback in (("pursuer", False), ("evader", True)):
             ours = vector_rate(n, learner, b)
             floor = floor_rate(n, feedback, b)
             label = "feedback pursuer in the loop" if feedback else "random actions"
-            goal = ">= 1/3 of the floor" if (feedback and n == sizes[-1]) else "(information)"
-            met = (ours / floor >= GOALS["vector_feedback_100k_vs_floor"]) if goal.startswith(">=") else None
+            goal = ">= 0.5x the floor" if (feedback and n >= VECTOR_GOAL_MIN_GAMES) else "(information)"
+            met = (ours / floor >= GOALS["vector_feedback_vs_floor"]) if goal.startswith(">=") else None
             row(f"vector env N={n:,}, {label}", ours, "game-steps/s", "plain numpy floor", floor, goal, met)
-        vm = vmas_rate(n, b) if n <= 100_000 else None
+        vm = vmas_rate(n, b) if n in (1, 1000, 100_000) else None
         if vm is not None:
             ours = vector_rate(n, "pursuer", b)
             row(
@@ -393,7 +428,7 @@ def run(quick: bool) -> dict:
         "memory per env, state obs",
         mem_state / 1e3,
         "kB",
-        "mpe2 simple_tag_v3",
+        mpe_name,
         (mem_mpe or 0) / 1e3 or None,
         "(information)",
         None,
@@ -402,7 +437,7 @@ def run(quick: bool) -> dict:
         "memory per env, image obs",
         mem_image / 1e3,
         "kB",
-        "mpe2 simple_tag_v3",
+        mpe_name,
         (mem_mpe or 0) / 1e3 or None,
         "(information)",
         None,
@@ -436,6 +471,8 @@ def markdown(result: dict) -> str:
         peer = f"{r['peer_value']:,.0f}" if r["peer_value"] is not None else "n/a"
         ratio = f"{r['ratio']:.2f}x" if r["ratio"] is not None else "-"
         met = {True: "yes", False: "**no**", None: "-"}[r["met"]]
+        if r["met"] is None and r["note"].startswith(NOT_MEASURED):
+            met = r["note"]
         lines.append(f"| {r['figure']} | {ours} | {r['peer']} | {peer} | {ratio} | {r['goal']} | {met} |")
     return "\n".join(lines)
 

@@ -15,9 +15,7 @@ from pursuit_env.cameras import ImageNoise, MarkerSensor, PinholeCamera
 from pursuit_env.cameras.render import marker_radii_px
 from pursuit_env.envs import EpisodeEndedError, env, parallel_env
 from pursuit_env.envs import spaces as sp
-from pursuit_env.game import partition
 from pursuit_env.game.engine import evader_observation
-from pursuit_env.params import GameParams
 
 P, E = sp.PURSUER, sp.EVADER
 
@@ -92,27 +90,6 @@ def test_many_step_determinism_bit_for_bit(pursuer_obs: str) -> None:
 
 
 # --- physics, rewards and info ------------------------------------------------------------------------------
-
-
-def test_region_code_matches_partition_classify() -> None:
-    for params in (GameParams(), GameParams(v_pursuer=1.0, v_evader=0.8, b=0.5, l=1.5)):
-        k = sp.RegionConstants.of(params)
-        rng = np.random.default_rng(1)
-        q = rng.uniform(-8, 8, (20000, 2))
-        special = [
-            (0.0, 3.0),
-            (0.0, -3.0),
-            (3.0, 0.0),
-            (0.0, params.y_c),
-            (0.0, 0.5),
-            (params.l, 0.0),
-            *partition.transition_surface(params, 50),
-            *partition.barrier_surface(params, 20),
-        ]
-        q = np.vstack([q, np.array(special), np.array(special) * [-1, 1], np.array(special) * [1, -1]])
-        ref = partition.classify(q, params)
-        got = np.array([sp.region_code(x, y, k) for x, y in q])
-        np.testing.assert_array_equal(got, ref)
 
 
 def test_rewards_are_zero_sum_and_sum_to_the_capture_time() -> None:

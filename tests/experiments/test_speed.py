@@ -42,3 +42,33 @@ def test_markdown_marks_missed_goals():
     }
     text = speed.markdown(result)
     assert "test box" in text and "**no**" in text and "2.00x" in text
+
+
+def test_mpe2_peer_is_found_whatever_its_version():
+    """mpe2 1.2 renamed simple_tag_v3 to simple_tag_v4: the peer is found under either name, version recorded."""
+    from importlib import metadata
+
+    module, name = speed.mpe2_tag()
+    assert name == f"mpe2 {metadata.version('mpe2')} {module.__name__.split('.')[-1]}"
+    assert module.__name__.split(".")[-1] in speed.MPE2_TAG_VERSIONS
+    env = speed.mpe2_env(False)()
+    env.reset(seed=0)
+    assert env.agents
+
+
+def test_a_missing_peer_is_not_measured_never_met(monkeypatch):
+    monkeypatch.setattr(speed, "MPE2_TAG_VERSIONS", ("simple_tag_v999",))  # an mpe2 without the env
+    assert speed.mpe2_tag() is None and speed.mpe2_env(True) is None
+    row = {
+        "figure": "parallel env, state obs",
+        "ours": 50_000.0,
+        "unit": "steps/s",
+        "peer": "mpe2 simple_tag (not installed)",
+        "peer_value": None,
+        "ratio": None,
+        "goal": ">= 10x",
+        "met": None,
+        "note": speed.NOT_MEASURED,
+    }
+    text = speed.markdown({"machine": "m", "budget_s": 1.0, "rows": [row]})
+    assert "| >= 10x | not measured (peer missing) |" in text and "yes" not in text

@@ -150,3 +150,44 @@ def test_partition_symmetry_property(x, y):
     p = GameParams()
     c = part.classify_state(x, y, p)
     assert c == part.classify_state(-x, y, p) == part.classify_state(x, -y, p) == part.classify_state(-x, -y, p)
+
+
+def test_scalar_classifier_matches_the_vectorized_one_with_its_region_one_box() -> None:
+    """classify_state (the per-step float path) equals classify, whose Region I test runs only in its box."""
+    others = (GameParams(v_pursuer=1.0, v_evader=0.8, b=0.5, l=1.5), GameParams(v_evader=0.1, b=0.2, l=0.3))
+    for params in (GameParams(), *others):
+        rng = np.random.default_rng(1)
+        q = rng.uniform(-8, 8, (20000, 2))
+        special = [
+            (0.0, 3.0),
+            (0.0, -3.0),
+            (3.0, 0.0),
+            (0.0, params.y_c),
+            (0.0, 0.5),
+            (params.l, 0.0),
+            *part.transition_surface(params, 50),
+            *part.barrier_surface(params, 20),
+        ]
+        q = np.vstack([q, np.array(special), np.array(special) * [-1, 1], np.array(special) * [1, -1]])
+        ref = part.classify(q, params)
+        got = np.array([part.classify_state(x, y, params) for x, y in q])
+        np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [GameParams(), GameParams(v_evader=0.9), GameParams(v_evader=0.1, b=0.3, l=0.5), GameParams(2, 1.5, 0.2, 1)],
+)
+def test_region_one_box_holds_all_of_region_one(params: GameParams) -> None:
+    """The box is only a shortcut: classify equals Region I's test run on every state, box or not."""
+    rng = np.random.default_rng(2)
+    x_max, y_min, y_max = part.region_one_box(params)
+    edges = np.column_stack([rng.uniform(-1, 1, 4000) * x_max * 1.01, rng.uniform(y_min * 0.99, y_max * 1.01, 4000)])
+    q = np.vstack([rng.uniform(-6, 6, (40000, 2)), edges, part.barrier_surface(params), part.usable_part(params)])
+    a = np.abs(q)
+    full = np.where((a[:, 0] == 0) | part.in_region_one(a, params), part.REGION_STRAIGHT, part.REGION_ROTATE)
+    full = np.where(np.hypot(a[:, 0], a[:, 1]) < params.l, part.REGION_CAPTURED, full)
+    np.testing.assert_array_equal(part.classify(q, params), full)
+    assert (part.classify(q, params) == part.REGION_STRAIGHT).sum() > 100
+    inside = part.in_region_one(a, params)
+    assert np.all(a[inside, 0] <= x_max) and np.all((a[inside, 1] >= y_min) & (a[inside, 1] <= y_max))
