@@ -3,7 +3,18 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+def real_number(value: Any, name: str, error: type[Exception] = TypeError) -> float:
+    """``value`` as a float if it is a real number (Python or numpy, not a bool), else ``error`` naming it."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise error(f"{name} must be a real number, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -24,9 +35,8 @@ class GameParams:
 
     def __post_init__(self) -> None:
         for name in ("v_pursuer", "v_evader", "b", "l"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise TypeError(f"GameParams.{name} must be a real number, got {value!r}")
+            value = real_number(getattr(self, name), f"GameParams.{name}")
+            object.__setattr__(self, name, value)  # numpy scalars are stored as floats
             if not math.isfinite(value):
                 raise ValueError(f"GameParams.{name} must be finite, got {value!r}")
             if value <= 0:

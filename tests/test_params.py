@@ -48,3 +48,16 @@ def test_non_numbers_are_rejected():
 def test_frozen():
     with pytest.raises(AttributeError):
         GameParams().b = 2.0
+
+
+def test_numpy_scalars_are_real_numbers_stored_as_floats():
+    import numpy as np
+
+    p = GameParams(v_pursuer=np.float32(1.5), v_evader=np.int64(1), b=np.float64(0.5), l=np.int32(1))
+    assert (p.v_pursuer, p.v_evader, p.b, p.l) == (1.5, 1.0, 0.5, 1.0)
+    assert all(type(v) is float for v in (p.v_pursuer, p.v_evader, p.b, p.l))
+    assert p == GameParams(1.5, 1.0, 0.5, 1.0) and hash(p) == hash(GameParams(1.5, 1.0, 0.5, 1.0))
+    with pytest.raises(TypeError, match="v_evader"):
+        GameParams(v_evader=np.bool_(True))
+    with pytest.raises(TypeError, match="b"):
+        GameParams(b=1 + 0j)

@@ -14,7 +14,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, make_camera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
 from pursuit_env.envs.world import PursuitWorld
@@ -43,6 +43,21 @@ def opponent_policy(opponent: Any, role: str) -> Any:
             return made
         raise ValueError(f"{role} factory {opponent!r} returned {made!r}, which is not a policy")
     raise ValueError(f"{role} {opponent!r} is not a policy: it needs reset(params, rng, dt) and act(observation)")
+
+
+def _check_no_sensing_conflict(sensor: Any, **given: Any) -> None:
+    """A pursuer that brings its own sensor renders its images with it: a camera, noise or pattern given to the
+    env as well must agree with it (an env option that would be silently ignored is an error)."""
+    for name, value in given.items():
+        if value is None:
+            continue
+        own = getattr(sensor, name, None)
+        same = own == (make_camera(value) if name == "camera" else value)
+        if not same:
+            raise ValueError(
+                f"{name}={value!r} conflicts with the pursuer's own sensor ({name}={own!r}), with which it renders "
+                f"its images; set it on the pursuer (e.g. VisualPursuer({name}=...)) or leave the env's unset"
+            )
 
 
 class _SingleAgentEnv(WorldRendering, gym.Env):
@@ -83,7 +98,8 @@ class EvaderEnv(_SingleAgentEnv):
     `"pure-pursuit"`, `"open-loop"`, `"visual-omni"`, `"model:PATH"`, ... It receives what its
     `observation_kind` asks for, as in `simulate`: the float64 reduced state for "state", the camera image
     for "image" (rendered with the policy's own `sensor` if it has one, else with this env's camera, pattern
-    and noise), the bearings array for "bearings".
+    and noise; a camera, noise or pattern given to the env that differs from the pursuer's own sensor is a
+    ValueError, not silently ignored), the bearings array for "bearings".
 
     ## Action Space
     `Box(-1, 1, (2,), float32)`: the evader's velocity / Ve in the pursuer's reduced frame (x right,
@@ -115,7 +131,7 @@ class EvaderEnv(_SingleAgentEnv):
         self,
         pursuer: Any,
         *,
-        camera: str | Camera = "conventional",
+        camera: str | Camera | None = None,
         evader_body: str = "velocity",
         noise: ImageNoise | None = None,
         pattern: MarkerPattern | None = None,
@@ -133,11 +149,13 @@ class EvaderEnv(_SingleAgentEnv):
         if kind not in sp.PURSUER_OBS_KINDS:
             raise ValueError(f"pursuer.observation_kind must be one of {sp.PURSUER_OBS_KINDS}, got {kind!r}")
         sensor = getattr(self.pursuer, "sensor", None) if kind == "image" else None
+        if sensor is not None:
+            _check_no_sensing_conflict(sensor, camera=camera, noise=noise, pattern=pattern)
         world = PursuitWorld(
             pursuer_obs=kind,
-            camera=getattr(sensor, "camera", camera),
+            camera=getattr(sensor, "camera", camera if camera is not None else "conventional"),
             evader_body=evader_body,
-            noise=noise,
+            noise=getattr(sensor, "noise", noise),
             pattern=getattr(sensor, "pattern", pattern),
             params=params,
             dt=dt,

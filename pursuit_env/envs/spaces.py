@@ -15,6 +15,7 @@ from gymnasium import spaces
 
 from pursuit_env.cameras import Camera
 from pursuit_env.game import partition
+from pursuit_env.game.engine import real_array
 from pursuit_env.params import GameParams
 
 PURSUER = "pursuer_0"
@@ -169,7 +170,7 @@ def evader_action_to_velocity(action: Any, params: GameParams, who: str = EVADER
 
     Raises ValueError (naming `who`) for a wrong shape or a non-finite entry.
     """
-    a = np.asarray(action, dtype=float)
+    a = real_array(action, who, "action")
     if a.shape != (2,):
         raise ValueError(f"{who}: action must have shape (2,), got {a.shape}")
     if not (math.isfinite(a[0]) and math.isfinite(a[1])):

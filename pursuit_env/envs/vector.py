@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game import partition
-from pursuit_env.game.engine import BatchGame, parse_start
+from pursuit_env.game.engine import BatchGame, parse_start, real_array
 from pursuit_env.params import GameParams
 
 
@@ -112,10 +112,6 @@ class _GameVectorEnv(VectorEnv):
         params = params if params is not None else GameParams()
         if not isinstance(params, GameParams):
             raise ValueError(f"params must be a GameParams, got {params!r}")
-        if isinstance(dt, bool) or not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be positive and finite, got {dt!r}")
-        if isinstance(max_time, bool) or not (math.isfinite(max_time) and max_time > 0):
-            raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
         if not (math.isfinite(shaping) and shaping >= 0):
             raise ValueError(f"shaping must be a non-negative finite weight, got {shaping!r}")
         self.opponent = batch_opponent(opponent, sp.opponent_role(self.learner))
@@ -168,11 +164,21 @@ class _GameVectorEnv(VectorEnv):
         self.opponent.reset_games(idx)
 
     def reset_games(self, idx: np.ndarray) -> np.ndarray:
-        """Reset the games `idx` now (for a same-step autoreset adapter, e.g. SB3's VecEnv) and return
-        every game's observation; their pending NEXT_STEP autoreset is cancelled."""
+        """Reset the games `idx` (indices, or a boolean mask of shape (N,)) now, for a same-step autoreset
+        adapter such as SB3's VecEnv, and return every game's observation; their pending NEXT_STEP autoreset
+        is cancelled."""
         if not self._started:
             raise RuntimeError("reset_games() called before reset(): call reset() first")
-        idx = np.asarray(idx, dtype=np.intp).reshape(-1)
+        idx = np.asarray(idx)
+        if idx.dtype == bool:
+            if idx.shape != (self.num_envs,):
+                raise ValueError(f"a boolean mask of games must have shape ({self.num_envs},), got {idx.shape}")
+            idx = np.flatnonzero(idx)
+        elif idx.size and idx.dtype.kind not in "iu":
+            raise ValueError(f"reset_games takes game indices or a boolean mask, got dtype {idx.dtype.name}")
+        idx = idx.astype(np.intp).reshape(-1)
+        if idx.size and (idx.min() < -self.num_envs or idx.max() >= self.num_envs):
+            raise ValueError(f"game indices must lie in [0, {self.num_envs}), got {idx.tolist()[:10]}")
         self._reset_games(idx)
         self._autoreset[idx] = False
         return self._observations()
@@ -213,7 +219,7 @@ class _GameVectorEnv(VectorEnv):
         self.action_space = batch_space(action, self.num_envs)
 
     def _actions(self, actions: Any) -> np.ndarray:
-        a = np.asarray(actions, dtype=float)
+        a = real_array(actions, self.learner, "actions")
         if a.shape != (self.num_envs, 2):
             raise ValueError(f"{self.learner}: actions must have shape ({self.num_envs}, 2), got {a.shape}")
         if not np.isfinite(a).all():

@@ -18,7 +18,7 @@ from gymnasium.error import ResetNeeded
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, make_camera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game import partition
-from pursuit_env.game.engine import Game, check_evader_body, evader_observation, parse_start
+from pursuit_env.game.engine import Game, check_evader_body, check_time_step, evader_observation, parse_start
 from pursuit_env.params import GameParams
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
 
@@ -28,12 +28,6 @@ TRAIL_LENGTH = 2000
 
 class EpisodeEndedError(ResetNeeded, RuntimeError):
     """step() was called before reset() or after the episode ended (capture or time limit)."""
-
-
-def check_positive_time(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return float(value)
 
 
 class PursuitWorld(Game):
@@ -65,8 +59,7 @@ class PursuitWorld(Game):
         params = params if params is not None else GameParams()
         if not isinstance(params, GameParams):
             raise ValueError(f"params must be a GameParams, got {params!r}")
-        dt = check_positive_time(dt, "dt")
-        max_time = check_positive_time(max_time, "max_time")
+        dt, max_time = check_time_step(dt, max_time)
         if pursuer_obs not in sp.PURSUER_OBS_KINDS:
             raise ValueError(f"pursuer_obs must be one of {sp.PURSUER_OBS_KINDS}, got {pursuer_obs!r}")
         check_evader_body(evader_body)

@@ -22,7 +22,11 @@ from typing import Any
 
 from pursuit_env.experiments import league
 
-DISTRIBUTED_HINT = "the Ray backend needs the optional extra: pip install 'pursuit-env[distributed]'"
+DISTRIBUTED_HINT = (
+    "the Ray backend needs Ray, which pins gymnasium 1.2.2: install it in a venv of its own (README, 'Scaling out on "
+    "Ray'): python3 -m venv .venv-ray && .venv-ray/bin/pip install torch==2.13.0 && "
+    ".venv-ray/bin/pip install -e '.[distributed]'"
+)
 
 
 def _import_ray() -> Any:

@@ -19,13 +19,16 @@ import numpy as np
 
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
-from pursuit_env.params import GameParams
+from pursuit_env.params import GameParams, real_number
 
 EVADER_BODY_MODES = ("fixed", "velocity", "facing")
 """How the evader's body (its marker pattern) turns: fixed, along its velocity, or facing the pursuer."""
 
 START_POSE = (0.0, 0.0, math.pi / 2)
 """The pursuer's pose at t = 0: the world origin facing +y, so world and reduced coordinates agree."""
+
+MAX_STEPS = 10**12
+"""The most steps a game may last (max_time / dt): beyond it dt is too small to mean anything."""
 
 CAPTURE_MARGIN = 1e-9
 """Relative slack of the triangle-inequality test that decides whether a step can end in capture."""
@@ -34,9 +37,30 @@ CAPTURE_MARGIN = 1e-9
 # --- inputs ---------------------------------------------------------------------------------------------
 
 
+def real_array(value: Any, who: str, what: str) -> np.ndarray:
+    """``value`` as a float array if it holds real numbers (ints or floats; not bools, complex, strings)."""
+    a = np.asarray(value)
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"{who}: {what} must be real numbers, got dtype {a.dtype.name}: {value!r}")
+    return a.astype(float, copy=False)
+
+
+def check_time_step(dt: Any, max_time: Any) -> tuple[float, float]:
+    """dt and max_time as floats: positive, finite, and at most `MAX_STEPS` steps of dt in max_time."""
+    dt = real_number(dt, "dt", ValueError)
+    max_time = real_number(max_time, "max_time", ValueError)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    if not (math.isfinite(max_time) and max_time > 0):
+        raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
+    if not max_time / dt <= MAX_STEPS:
+        raise ValueError(f"dt = {dt!r} is too small for max_time = {max_time!r}: more than {MAX_STEPS:.0e} steps")
+    return dt, max_time
+
+
 def validate_wheel_speeds(u: Any, params: GameParams, who: str = "pursuer") -> np.ndarray:
-    """Check shape and finiteness of wheel speeds and clip them to [-Vp, Vp] (Eq. 3's box)."""
-    a = np.asarray(u, dtype=float)
+    """Check type, shape and finiteness of wheel speeds and clip them to [-Vp, Vp] (Eq. 3's box)."""
+    a = real_array(u, who, "wheel speeds")
     if a.shape != (2,):
         raise ValueError(f"{who}: wheel speeds must have shape (2,), got {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -45,8 +69,8 @@ def validate_wheel_speeds(u: Any, params: GameParams, who: str = "pursuer") -> n
 
 
 def validate_evader_velocity(v: Any, params: GameParams, who: str = "evader") -> np.ndarray:
-    """Check shape and finiteness of an evader velocity and clip it to the disc of radius Ve."""
-    a = np.asarray(v, dtype=float)
+    """Check type, shape and finiteness of an evader velocity and clip it to the disc of radius Ve."""
+    a = real_array(v, who, "velocity")
     if a.shape != (2,):
         raise ValueError(f"{who}: velocity must have shape (2,), got {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -175,8 +199,7 @@ class Game:
         max_steps: int | None = None,
     ) -> None:
         self.params = params
-        self.dt = float(dt)
-        self.max_time = float(max_time)
+        self.dt, self.max_time = check_time_step(dt, max_time)
         self.evader_body = check_evader_body(evader_body)
         self.n_max = step_count(self.max_time, self.dt)
         self.max_steps = max_steps
@@ -295,8 +318,7 @@ class BatchGame:
     def __init__(self, num_games: int, params: GameParams, dt: float, max_time: float) -> None:
         self.num_games = int(num_games)
         self.params = params
-        self.dt = float(dt)
-        self.max_time = float(max_time)
+        self.dt, self.max_time = check_time_step(dt, max_time)
         self.n_max = step_count(self.max_time, self.dt)
         N = self.num_games
         self.pose = np.zeros((N, 3))

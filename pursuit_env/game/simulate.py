@@ -79,11 +79,8 @@ def simulate(
     ``sensor`` (default: the pursuer's own ``sensor`` attribute), never the state.
     """
     params = params or GameParams()
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be positive and finite, got {dt!r}")
-    if not (np.isfinite(max_time) and max_time > 0):
-        raise ValueError(f"max_time must be positive and finite, got {max_time!r}")
-    game = Game(params, dt, max_time, evader_body)
+    game = Game(params, dt, max_time, evader_body)  # checks dt and max_time
+    dt = game.dt
     q0 = parse_start(start, params)
     rng = np.random.default_rng(seed)
     p_rng, e_rng, s_rng = rng.spawn(3)

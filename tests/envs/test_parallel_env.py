@@ -191,7 +191,10 @@ def test_out_of_range_wheel_speeds_are_clipped() -> None:
 
 
 @pytest.mark.parametrize("agent", [P, E])
-@pytest.mark.parametrize("bad", [np.array([np.nan, 0.0]), np.array([0.0, np.inf]), np.array([1.0, 2.0, 3.0]), 0.5])
+@pytest.mark.parametrize(
+    "bad",
+    [np.array([np.nan, 0.0]), np.array([0.0, np.inf]), np.array([1.0, 2.0, 3.0]), 0.5, np.array([0.5j, 0]), ["1", "0"]],
+)
 def test_bad_actions_raise_value_error_naming_the_agent(agent: str, bad) -> None:
     penv = parallel_env(pursuer_obs="state")
     penv.reset(seed=0)

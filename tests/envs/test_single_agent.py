@@ -233,3 +233,16 @@ def test_fixed_opponents_by_registry_spec():
     assert obs.shape == (2,)
     with pytest.raises(ValueError, match="unknown pursuer"):
         gym.make("PursuitEvasion/Evader-v0", pursuer="telepathic")
+
+
+def test_env_sensing_options_that_the_pursuers_own_sensor_would_override_are_errors() -> None:
+    """The visual pursuer renders with its own sensor: noise= or camera= given to the env must agree with it,
+    else they would be silently ignored (they were)."""
+    from policies.visual import VisualPursuer
+
+    with pytest.raises(ValueError, match=r"noise=ImageNoise\(pixel_std=0.2.*conflicts with the pursuer's own sensor"):
+        EvaderEnv(VisualPursuer("conventional", aux_frames=5), noise=ImageNoise(pixel_std=0.2))
+    with pytest.raises(ValueError, match="camera='omnidirectional' conflicts"):
+        EvaderEnv(VisualPursuer("conventional", aux_frames=5), camera="omnidirectional")
+    env = EvaderEnv(VisualPursuer("omnidirectional", aux_frames=5), camera="omnidirectional", noise=ImageNoise(0.5))
+    assert env.world.noise == ImageNoise(0.5) and env.world.sensor is env.pursuer.sensor

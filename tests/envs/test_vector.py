@@ -164,3 +164,20 @@ def test_reset_games_is_a_same_step_reset() -> None:
     _, rew, _, trunc, info = venv.step(np.zeros((3, 2)))
     assert rew[1] == pytest.approx(0.01) and trunc[1]  # game 1 was stepped, not reset again
     assert rew[0] == 0.0 and info["time"][0] == 0.0  # game 0 took its NEXT_STEP autoreset
+
+
+def test_reset_games_takes_a_boolean_mask_or_indices() -> None:
+    venv = EvaderVectorEnv(4, BatchFeedbackPursuer, max_time=0.01)
+    venv.reset(seed=0)
+    venv.step(np.zeros((4, 2)))
+    mask = np.array([False, True, False, True])
+    obs = venv.reset_games(mask)
+    assert obs[:, 8].tolist() == [1.0, 0.0, 1.0, 0.0]  # games 1 and 3 restarted, not games 0 and 1
+    with pytest.raises(ValueError, match="shape"):
+        venv.reset_games(np.array([True, False]))
+    with pytest.raises(ValueError, match=r"in \[0, 4\)"):
+        venv.reset_games([7])
+    with pytest.raises(ValueError, match="indices or a boolean mask"):
+        venv.reset_games(np.array([0.5]))
+    with pytest.raises(ValueError, match="real numbers"):
+        venv.step(np.full((4, 2), 1 + 1j))

@@ -183,3 +183,21 @@ def test_cli_trains_a_pursuer_with_sac(tmp_path, capsys):
     pursuer.reset(GameParams(), np.random.default_rng(0), 0.05)
     u = pursuer.act(np.array([1.0, 2.0]))
     assert u.shape == (2,) and np.all(np.abs(u) <= 1.0)
+
+
+@pytest.mark.parametrize(
+    "algo, kwargs, total", [("PPO", {"n_steps": 16, "batch_size": 16}, 100), ("SAC", {"learning_starts": 10}, 101)]
+)
+def test_progress_bar_total_is_the_steps_sb3_really_takes(algo: str, kwargs: dict, total: int) -> None:
+    """SB3 runs whole rollouts (on-policy) or whole rounds of the envs: the bar's total says so (100 -> 128)."""
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from pursuit_env.experiments.training.callbacks import steps_taken
+
+    venv = DummyVecEnv([lambda: EvaderEnv(FeedbackPursuer, max_time=0.5)] * 2)
+    model = getattr(sb3, algo)("MlpPolicy", venv, seed=0, **kwargs)
+    expected = steps_taken(model, total)
+    model.learn(total)
+    assert model.num_timesteps == expected
+    assert expected == (128 if algo == "PPO" else 102)

@@ -179,3 +179,52 @@ def test_the_parallel_env_runs_the_engine() -> None:
     assert infos["evader_0"]["capture_time"] == pytest.approx(0.004 / 1.5, abs=1e-12)
     assert env.world.region == partition.REGION_CAPTURED and math.isclose(env.world.distance(), 1.0, abs_tol=1e-12)
     assert kin.world_to_reduced(np.array(env.world.pose), np.array(env.world.evader)).tolist() == list(env.world.q)
+
+
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        (np.array([1 + 0j, 0.0]), "complex128"),
+        (["0.5", "0.5"], "str"),
+        ("1.0", "str"),
+        (np.array([True, False]), "bool"),
+        ([0.5, None], "object"),
+    ],
+)
+def test_controls_must_be_real_numbers(bad, what: str) -> None:
+    """Complex, string, boolean and object inputs are refused by name, never silently converted."""
+    from pursuit_env.game.engine import validate_evader_velocity, validate_wheel_speeds
+
+    with pytest.raises(ValueError, match=f"pursuer: wheel speeds must be real numbers, got dtype {what}"):
+        validate_wheel_speeds(bad, GameParams())
+    with pytest.raises(ValueError, match=f"evader: velocity must be real numbers, got dtype {what}"):
+        validate_evader_velocity(bad, GameParams())
+    np.testing.assert_array_equal(validate_wheel_speeds(np.array([1, -3], dtype=np.int8), GameParams()), [1.0, -1.0])
+
+
+def test_time_steps_numpy_scalars_and_subnormals() -> None:
+    from pursuit_env.game.engine import MAX_STEPS, check_time_step
+
+    assert check_time_step(np.float32(0.25), np.int64(20)) == (0.25, 20.0)
+    for dt in (5e-324, 1e-300, 1e-12):  # subnormal, tiny, too many steps: a clear ValueError, not OverflowError
+        with pytest.raises(ValueError, match="too small for max_time"):
+            check_time_step(dt, 20.0)
+    assert check_time_step(20.0 / MAX_STEPS, 20.0)[0] == 20.0 / MAX_STEPS
+    with pytest.raises(ValueError, match="dt must be a real number"):
+        check_time_step("0.01", 20.0)
+    with pytest.raises(ValueError, match="max_time must be positive"):
+        check_time_step(0.01, -1.0)
+    game = simulate(FeedbackPursuer(), OptimalEvader(), (1.08, 0.0), dt=np.float32(0.01), seed=0)
+    assert game.captured and game.dt == float(np.float32(0.01))
+
+
+def test_simulate_allocates_for_the_steps_it_takes_not_for_max_time() -> None:
+    """`play --max-time 1e8` used to preallocate max_time/dt steps (74.5 GiB); now memory follows the game."""
+    import tracemalloc
+
+    tracemalloc.start()
+    ep = simulate(FeedbackPursuer(), OptimalEvader(), (1.08, 0.0), max_time=1e8, seed=0)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert ep.captured and len(ep.time) == 373
+    assert peak < 20e6

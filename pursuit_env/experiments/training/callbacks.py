@@ -63,7 +63,11 @@ def _callbacks() -> Any:
             return entry
 
     class TqdmProgress(BaseCallback):
-        """A plain tqdm progress bar (SB3's own needs rich as well)."""
+        """A plain tqdm progress bar whose total is the number of steps SB3 will really take.
+
+        SB3 stops at the first whole rollout (on-policy: n_steps x n_envs steps) or whole round of envs
+        (off-policy) at or past ``total_timesteps``, so 5,000 steps of PPO with 8 x 64-step rollouts are 5,120.
+        """
 
         def __init__(self, total: int) -> None:
             super().__init__()
@@ -73,7 +77,7 @@ def _callbacks() -> Any:
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, unit="step", file=sys.stderr, dynamic_ncols=True)
+            self.bar = tqdm(total=steps_taken(self.model, self.total), unit="step", file=sys.stderr, dynamic_ncols=True)
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)
@@ -85,11 +89,21 @@ def _callbacks() -> Any:
     return PeriodicEvaluation, TqdmProgress
 
 
+def steps_taken(model: Any, total_timesteps: int) -> int:
+    """The environment steps ``model.learn(total_timesteps)`` takes: whole rollouts (on-policy: n_steps per env)
+    or whole rounds of the envs (off-policy), the first that reaches ``total_timesteps``."""
+    chunk = int(getattr(model, "n_steps", 1)) * int(model.n_envs)
+    return -(-int(total_timesteps) // chunk) * chunk
+
+
 def progress_mode(enabled: bool) -> str:
-    """ "sb3" (tqdm + rich), "tqdm" (plain tqdm callback), or "off"."""
+    """ "tqdm" (our progress bar, whose total is the steps SB3 really takes) or "off" (disabled, or no tqdm).
+
+    SB3's own bar (``progress_bar=True``) shows ``total_timesteps`` and overshoots it by up to a rollout.
+    """
     if not enabled or importlib.util.find_spec("tqdm") is None:
         return "off"
-    return "sb3" if importlib.util.find_spec("rich") is not None else "tqdm"
+    return "tqdm"
 
 
-__all__ = ["progress_mode"]
+__all__ = ["progress_mode", "steps_taken"]

@@ -25,7 +25,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-DISTRIBUTED_HINT = "train-rllib needs the optional extra: pip install 'pursuit-env[distributed]'"
+DISTRIBUTED_HINT = (
+    "train-rllib needs Ray, which pins gymnasium 1.2.2: install it in a venv of its own (README, 'Scaling out on "
+    "Ray'): python3 -m venv .venv-ray && .venv-ray/bin/pip install torch==2.13.0 && "
+    ".venv-ray/bin/pip install -e '.[distributed]'"
+)
 
 
 @dataclass(frozen=True)
