@@ -73,8 +73,11 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
     Both agents end together and leave `agents`.
 
     ## Info
-    Every step, per agent: `reduced_state` (float64 (x, y)), `region` ("R_S", "R_R" or "captured"),
-    `time`; at the end also `captured` and `capture_time` (the exact time, NaN when truncated).
+    One fixed schema of numeric values, the same for both agents from reset to the end (`spaces.INFO_FIELDS`):
+    `reduced_state` (float64 (2,): the true (x, y)), `region` (np.int8 code of `pursuit_env.game.partition`:
+    0 captured, 1 R_S, 2 R_R; names `spaces.REGION_NAMES`), `time` (float, s), `captured` (bool) and
+    `capture_time` (float: the exact capture time, +inf until capture and so when truncated). Wrappers that
+    infer an info spec from the first reset, such as TorchRL's `PettingZooWrapper`, keep it across episodes.
 
     ## Arguments
     `pursuer_obs` ("image" | "state" | "bearings"), `camera` ("conventional" (65 deg half-FOV > S) |

@@ -100,8 +100,9 @@ class EvaderEnv(_SingleAgentEnv):
 
     ## Starting State, Episode End, Info, Determinism
     As `PursuitEvasionEnv`: random start with 1.05 l <= r <= start_radius_max (or `start`, or
-    `reset(options={"start": (x, y)})`); terminated at capture, truncated at max_time; info holds
-    `reduced_state`, `region`, `time` and at the end `captured`, `capture_time`; same seed, same episode.
+    `reset(options={"start": (x, y)})`); terminated at capture, truncated at max_time; the info has its fixed
+    schema (`spaces.INFO_FIELDS`: `reduced_state`, `region` code, `time`, `captured`, `capture_time` = +inf
+    until capture) from reset on; same seed, same episode.
 
     ## Arguments
     `pursuer`, `camera`, `evader_body`, `noise`, `pattern`, `params`, `dt` (0.01), `max_time` (20),

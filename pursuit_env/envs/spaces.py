@@ -8,7 +8,7 @@ exactly the same numbers.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -42,6 +42,36 @@ EVADER_OBS_FIELDS = (
 )
 """Layout of the evader's observation vector (float32, shape (9,)); see `evader_observation_vector`."""
 N_EVADER_OBS = len(EVADER_OBS_FIELDS)
+
+REGION_NAMES = tuple(partition.REGION_NAMES[code] for code in range(len(partition.REGION_NAMES)))
+"""Names of the region codes of `partition` (`info["region"]`): REGION_NAMES[code], i.e. ("captured", "R_S", "R_R")
+for REGION_CAPTURED = 0, REGION_STRAIGHT = 1 (drive straight) and REGION_ROTATE = 2 (rotate in place)."""
+
+
+class InfoField(NamedTuple):
+    """One entry of the per-step info dict: its numpy dtype, its shape and what it holds."""
+
+    dtype: np.dtype
+    shape: tuple[int, ...]
+    description: str
+
+
+INFO_FIELDS: dict[str, InfoField] = {
+    "reduced_state": InfoField(np.dtype(np.float64), (2,), "the true reduced state (x, y) (Eq. 1), m"),
+    "region": InfoField(
+        np.dtype(np.int8), (), "the Theorem 1 region of the state, a code of `partition` (names: REGION_NAMES)"
+    ),
+    "time": InfoField(np.dtype(np.float64), (), "the elapsed game time, s"),
+    "captured": InfoField(np.dtype(np.bool_), (), "whether the evader has been captured (then terminated)"),
+    "capture_time": InfoField(
+        np.dtype(np.float64), (), "the exact capture time, s; +inf until capture (and so when truncated)"
+    ),
+}
+"""The info schema of the parallel env and the single-agent envs (`PursuitWorld.info`): every info dict, for
+both agents, from reset to the end of the episode, holds exactly these keys with values of these dtypes and
+shapes (`np.asarray(info[key])`): Python bool and float, an np.int8 scalar and a fresh float64 array. A fixed
+schema of numeric values is what TorchRL's `PettingZooWrapper` (BenchMARL's base) infers its info spec from.
+"Not captured" is +inf, not NaN: NaN != NaN would fail the seed checks of Gymnasium and PettingZoo."""
 
 START_RADIUS_FACTOR = 1.05
 """Random starts are at least START_RADIUS_FACTOR * l from the pursuer."""
@@ -186,8 +216,11 @@ __all__ = [
     "AGENTS",
     "EVADER",
     "EVADER_OBS_FIELDS",
+    "INFO_FIELDS",
     "PURSUER",
     "PURSUER_OBS_KINDS",
+    "REGION_NAMES",
+    "InfoField",
     "bearings_from_observation",
     "bearings_observation",
     "evader_action_space",

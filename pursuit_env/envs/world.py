@@ -190,16 +190,20 @@ class PursuitWorld(Game):
         return evader_observation(np.array(self.pose), np.array(self.evader), self.t, np.array(self.last_u), self.dt)
 
     def info(self) -> dict[str, Any]:
-        """Per-step info: the true reduced state (float64), the region name, the time; at the end the outcome."""
-        out: dict[str, Any] = {
-            "reduced_state": np.array(self.q),
-            "region": partition.REGION_NAMES[self.region],
-            "time": self.t,
+        """Per-step info with one fixed schema from reset to the end (`spaces.INFO_FIELDS`), fresh each call.
+
+        `reduced_state` (float64 (2,)), `region` (np.int8 code of `partition`; names `spaces.REGION_NAMES`),
+        `time` (float), `captured` (bool) and `capture_time` (float, +inf until capture: never NaN, which
+        compares unequal to itself and so fails the seed checks of Gymnasium and PettingZoo): the same keys
+        and dtypes every step, so that wrappers inferring an info spec from the first reset (TorchRL) keep it.
+        """
+        return {
+            "reduced_state": np.array(self.q, dtype=np.float64),
+            "region": np.int8(self.region),
+            "time": float(self.t),
+            "captured": bool(self.captured),
+            "capture_time": float(self.capture_time) if self.captured else math.inf,
         }
-        if self.done:
-            out["captured"] = self.captured
-            out["capture_time"] = self.capture_time
-        return out
 
     def render_frame(self, render_partition: bool = True) -> np.ndarray:
         """The rgb_array world view (see `world_view.render_world`)."""

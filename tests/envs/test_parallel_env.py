@@ -15,7 +15,9 @@ from pursuit_env.cameras import ImageNoise, MarkerSensor, PinholeCamera
 from pursuit_env.cameras.render import marker_radii_px
 from pursuit_env.envs import EpisodeEndedError, env, parallel_env
 from pursuit_env.envs import spaces as sp
+from pursuit_env.game import partition
 from pursuit_env.game.engine import evader_observation
+from tests.envs.info_schema import assert_info_schema
 
 P, E = sp.PURSUER, sp.EVADER
 
@@ -106,7 +108,7 @@ def test_rewards_are_zero_sum_and_sum_to_the_capture_time() -> None:
             total[a] += rew[a]
         steps += 1
     assert term[P] and term[E] and not trunc[E]
-    assert infos[E]["captured"] and infos[E]["region"] == "captured"
+    assert infos[E]["captured"] and infos[E]["region"] == partition.REGION_CAPTURED
     assert total[E] == pytest.approx(infos[E]["capture_time"], abs=1e-12)
     assert total[E] < steps * penv.world.dt  # the last step was cut at the crossing
     assert np.hypot(*infos[E]["reduced_state"]) == pytest.approx(penv.params.l, abs=1e-9)
@@ -122,7 +124,42 @@ def test_time_limit_truncates_with_the_remainder() -> None:
     assert len(rewards) == 11 and trunc[E] and not term[E]
     assert rewards[-1] == pytest.approx(0.005, abs=1e-12)
     assert sum(rewards) == pytest.approx(0.105, abs=1e-12)
-    assert not infos[E]["captured"] and math.isnan(infos[E]["capture_time"])
+    assert not infos[E]["captured"] and infos[E]["capture_time"] == math.inf
+
+
+def test_region_names_are_partitions_codes() -> None:
+    assert sp.REGION_NAMES[partition.REGION_CAPTURED] == "captured"
+    assert sp.REGION_NAMES[partition.REGION_STRAIGHT] == "R_S"
+    assert sp.REGION_NAMES[partition.REGION_ROTATE] == "R_R"
+    assert len(sp.REGION_NAMES) == len(partition.REGION_NAMES) == 3
+
+
+def test_info_has_one_schema_from_reset_to_capture_and_to_truncation() -> None:
+    """Both agents, every step: the keys and dtypes of INFO_FIELDS; the outcome fields flip only at capture."""
+    penv = parallel_env(pursuer_obs="state", max_time=0.1)
+    ends = []
+    for start, act in (((0.0, 1.035), {P: np.ones(2), E: np.zeros(2)}), ((0.0, 4.0), {P: np.zeros(2), E: np.zeros(2)})):
+        _, infos = penv.reset(seed=0, options={"start": start})
+        while True:
+            assert set(infos) == {P, E} and infos[P] is not infos[E]
+            assert infos[P]["reduced_state"] is not infos[E]["reduced_state"]
+            for agent in (P, E):
+                assert_info_schema(infos[agent])
+                np.testing.assert_array_equal(infos[agent]["reduced_state"], penv.world.q)
+                assert infos[agent]["time"] == penv.world.t
+            if not penv.agents:
+                break
+            assert not infos[E]["captured"]
+            assert infos[E]["region"] == partition.classify_state(*penv.world.q, penv.params)
+            _, _, term, trunc, infos = penv.step(act)
+        ends.append((term[E], trunc[E], infos[E]))
+    (term, trunc, info), (term2, trunc2, info2) = ends
+    assert term and not trunc and info["captured"] and info["region"] == partition.REGION_CAPTURED
+    assert info["capture_time"] == pytest.approx(0.035, abs=1e-12)
+    assert trunc2 and not term2 and not info2["captured"] and info2["capture_time"] == math.inf
+    assert info2["region"] == partition.classify_state(*info2["reduced_state"], penv.params)
+    assert info2["region"] != partition.REGION_CAPTURED
+    assert info2["time"] == pytest.approx(0.1, abs=1e-12)
 
 
 def test_shaping_adds_the_distance_change() -> None:
@@ -148,7 +185,7 @@ def test_observations_match_the_state_and_stay_in_their_spaces() -> None:
         np.testing.assert_allclose(obs[P], q, rtol=1e-6)
         r = np.hypot(*q)
         np.testing.assert_allclose(obs[E][:5], [q[0], q[1], r, q[0] / r, q[1] / r], rtol=1e-6)
-        assert obs[E][7] == float(infos[E]["region"] == "R_R")
+        assert obs[E][7] == float(infos[E]["region"] == partition.REGION_ROTATE)
         assert obs[E][8] == pytest.approx(infos[E]["time"] / 3.0, rel=1e-6)
         # the dict API gives the same vector
         d = penv.policy_observation(E)

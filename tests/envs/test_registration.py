@@ -85,13 +85,15 @@ def _doc_examples() -> list[str]:
     return [block.split("```", 1)[0] for block in text.split("```python\n")[1:]]
 
 
-@pytest.mark.parametrize("index", [0, 1, 2, 3, pytest.param(4, marks=pytest.mark.slow), 5])  # 4 trains PPO
+@pytest.mark.parametrize("index", [0, 1, 2, 3, 4, pytest.param(5, marks=pytest.mark.slow), 6])  # 5 trains PPO
 def test_docs_examples_run(index: int, tmp_path, monkeypatch) -> None:
-    """Every example of docs/envs.md runs as printed (the README copies them)."""
+    """Every example of docs/envs.md runs as printed (the README copies them); 0 is the TorchRL one."""
     blocks = _doc_examples()
-    assert len(blocks) == 6
+    assert len(blocks) == 7
     if "stable_baselines3" in blocks[index]:
         pytest.importorskip("stable_baselines3")
+    if "torchrl" in blocks[index]:
+        pytest.importorskip("torchrl")
     monkeypatch.chdir(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

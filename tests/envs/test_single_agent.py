@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pickle
 import warnings
 
@@ -17,6 +18,7 @@ from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 from pursuit_env.registration import make_evader_env, make_pursuer_env
+from tests.envs.info_schema import assert_info_schema
 
 
 def _quiet_check(env) -> None:
@@ -96,6 +98,31 @@ def test_evader_env_reproduces_simulate_and_model_evader_round_trip() -> None:
 
     replay = simulate(FeedbackPursuer(), ModelEvader(model, max_time=20.0), start, seed=seed)
     assert replay.capture_time == pytest.approx(ref.capture_time, abs=1e-9)
+
+
+@pytest.mark.parametrize("learner", ["evader", "pursuer"])
+def test_infos_have_the_parallel_envs_schema_to_capture_and_to_truncation(learner: str) -> None:
+    """EvaderEnv and PursuerEnv share PursuitWorld.info: one schema (INFO_FIELDS) from reset on, both ends."""
+    if learner == "evader":
+        env: EvaderEnv | PursuerEnv = EvaderEnv(FeedbackPursuer, max_time=0.1)
+        closing, still = np.array([0.0, -1.0]), np.zeros(2)  # run into the pursuer / stand still
+    else:
+        env = PursuerEnv(RandomEvader, max_time=0.1)
+        closing, still = np.ones(2), np.zeros(2)  # drive straight at it / stand still (the evader can't reach)
+    outcomes = []
+    for start, action in (((0.0, 1.035), closing), ((0.0, 4.5), still)):
+        _, info = env.reset(seed=0, options={"start": start})
+        assert_info_schema(info)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            assert not info["captured"]
+            _, _, terminated, truncated, info = env.step(action)
+            assert_info_schema(info)
+            assert info["captured"] == terminated and info["time"] == env.world.t
+        outcomes.append((terminated, info, env.world.capture_time))
+    (captured, info, capture_time), (captured2, info2, _) = outcomes
+    assert captured and info["region"] == 0 and 0 < info["capture_time"] == capture_time < 0.1
+    assert not captured2 and info2["capture_time"] == math.inf and info2["time"] == pytest.approx(0.1, abs=1e-12)
 
 
 class _ImagePursuer:

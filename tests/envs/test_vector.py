@@ -52,6 +52,35 @@ def test_matches_the_single_env_step_for_step() -> None:
     assert vinfo["region"][0] == partition.REGION_CAPTURED
 
 
+def test_infos_use_the_single_envs_names_codes_and_dtypes() -> None:
+    """The native vector env's info arrays are the single env's INFO_FIELDS (less `captured`, which is
+    `terminations`) stacked over the games: the same names, region codes and dtypes as Gymnasium's SyncVectorEnv
+    of the single env gives."""
+    native = EvaderVectorEnv(3, BatchFeedbackPursuer, start=(0.0, 1.035))
+    sync = gym.make_vec("PursuitEvasion/Evader-v0", num_envs=3, vectorization_mode="sync", start=(0.0, 1.035))
+    run_in = np.tile([0.0, -1.0], (3, 1))  # capture within the third step (0.035 m closed at 1.5 m/s)
+    _, infos = native.reset(seed=0)
+    for _ in range(4):
+        names = {k for k in infos if not k.startswith("_")}
+        assert names == set(sp.INFO_FIELDS) - {"captured"}
+        for key in names:
+            field = sp.INFO_FIELDS[key]
+            assert infos[key].dtype == field.dtype and infos[key].shape == (3, *field.shape), key
+        if np.all(infos["_capture_time"]):
+            break
+        *_, infos = native.step(run_in)
+    assert np.all(infos["region"] == partition.REGION_CAPTURED) and np.all(infos["time"] < 0.03)
+    sync.reset(seed=0)
+    for _ in range(3):
+        *_, sinfos = sync.step(run_in)
+    assert set(sp.INFO_FIELDS) <= set(sinfos)
+    for key in names:
+        assert sinfos[key].dtype == infos[key].dtype and sinfos[key].shape == infos[key].shape, key
+    np.testing.assert_array_equal(sinfos["region"], infos["region"])
+    np.testing.assert_allclose(sinfos["capture_time"], infos["capture_time"], atol=1e-12)
+    sync.close()
+
+
 def test_next_step_autoreset() -> None:
     venv = EvaderVectorEnv(4, BatchFeedbackPursuer, max_time=0.05, dt=0.01)
     obs, _ = venv.reset(seed=1)
