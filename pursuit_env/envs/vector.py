@@ -209,7 +209,7 @@ class _GameVectorEnv(VectorEnv):
         self._reset_games(np.arange(self.num_envs), override)
         self._autoreset[:] = False
         self._started = True
-        return self._observations(), self._infos(np.zeros(self.num_envs, dtype=bool), np.full(self.num_envs, np.nan))
+        return self._observations(), self._infos(np.zeros(self.num_envs, dtype=bool), np.full(self.num_envs, np.inf))
 
     def _set_spaces(self, observation: Any, action: Any) -> None:
         """The single-game spaces and their batched (N-game) versions."""
@@ -244,7 +244,7 @@ class _GameVectorEnv(VectorEnv):
         reward, captured, truncated = games.advance(u, v_red, ~resetting)
         if self.shaping:
             reward = reward + self.shaping * (np.hypot(games.q[:, 0], games.q[:, 1]) - r_before) / self.params.v_pursuer
-        capture_time = np.where(captured, games.t, np.nan)
+        capture_time = np.where(captured, games.t, np.inf)
         if np.any(resetting):
             idx = np.flatnonzero(resetting)
             self._reset_games(idx)
@@ -268,7 +268,7 @@ class _GameVectorEnv(VectorEnv):
             "_region": every.copy(),
             "time": games.t.copy(),
             "_time": every.copy(),
-            "capture_time": np.where(ended, capture_time, np.nan),
+            "capture_time": np.where(ended, capture_time, np.inf),
             "_capture_time": ended.copy(),
         }
 
@@ -297,7 +297,7 @@ class EvaderVectorEnv(_GameVectorEnv):
 
     ## Info
     Arrays over the N games: `reduced_state` (N, 2) float64, `region` (N,) int8 codes
-    (`partition.REGION_NAMES`), `time`, and `capture_time` (NaN unless captured) masked by
+    (`partition.REGION_NAMES`), `time`, and `capture_time` (+inf unless captured, as the single envs') masked by
     `_capture_time` (True where the game ended at this step), Gymnasium's vector info convention.
 
     ## Differences from EvaderEnv

@@ -88,7 +88,7 @@ def test_next_step_autoreset() -> None:
     for _ in range(5):
         obs, rew, term, trunc, info = venv.step(a)
     assert np.all(trunc) and not np.any(term)
-    assert np.all(info["_capture_time"]) and np.all(np.isnan(info["capture_time"]))
+    assert np.all(info["_capture_time"]) and np.all(np.isposinf(info["capture_time"]))
     ended_obs = obs.copy()
     obs, rew, term, trunc, info = venv.step(np.full((4, 2), np.float32(0.9)))  # ignored: the games reset
     assert np.all(rew == 0) and not np.any(term | trunc)
@@ -107,7 +107,7 @@ def test_capture_terminates_and_only_that_game_resets() -> None:
     _, rew, term, trunc, info = venv.step(np.array([[0.0, -1.0], [0.0, 1.0]]))
     assert term.tolist() == [True, False] and not trunc.any()
     assert rew[0] == pytest.approx(0.01 / 1.5, abs=1e-9) and rew[1] == pytest.approx(0.01)
-    assert info["capture_time"][0] == pytest.approx(0.01 / 1.5, abs=1e-9) and np.isnan(info["capture_time"][1])
+    assert info["capture_time"][0] == pytest.approx(0.01 / 1.5, abs=1e-9) and np.isposinf(info["capture_time"][1])
     _, rew, term, _, info = venv.step(np.zeros((2, 2)))
     assert rew[0] == 0.0 and info["time"][0] == 0.0 and info["time"][1] == pytest.approx(0.02)
 
