@@ -18,20 +18,20 @@ def _visual(camera: str) -> Callable[[str | None], Any]:
     return make
 
 
-def _model_evader(arg: str | None) -> Any:
+def _model_evader(arg: str | None, trust: bool = False) -> Any:
     if not arg:
         raise ValueError("evader 'model' needs a path: model:PATH")
     from policies.learned import LearnedEvader
 
-    return LearnedEvader(arg)
+    return LearnedEvader(arg, trust=trust)
 
 
-def _model_pursuer(arg: str | None) -> Any:
+def _model_pursuer(arg: str | None, trust: bool = False) -> Any:
     if not arg:
         raise ValueError("pursuer 'model' needs a path: model:PATH")
     from policies.learned import LearnedPursuer
 
-    return LearnedPursuer(arg)
+    return LearnedPursuer(arg, trust=trust)
 
 
 def _no_arg(cls: type) -> Callable[[str | None], Any]:
@@ -89,21 +89,26 @@ def _split(spec: str) -> tuple[str, str | None]:
     return name, (arg if sep else None)
 
 
-def make_pursuer(spec: str) -> Any:
+def make_pursuer(spec: str, *, trust_model: bool = False) -> Any:
     """A pursuer from ``NAME[:ARG]``: feedback, open-loop, pure-pursuit, visual-conventional, visual-omni,
-    model:PATH."""
+    model:PATH. ``model:PATH`` loads the safe export (no code from the files runs); ``trust_model=True`` also
+    loads SB3's own zip, which runs code from it (docs/models.md)."""
     name, arg = _split(spec)
     if name not in PURSUERS:
         raise ValueError(f"unknown pursuer {name!r}; choose from {sorted(PURSUERS)}")
+    if name == "model":
+        return _model_pursuer(arg, trust=trust_model)
     return PURSUERS[name](arg)
 
 
-def make_evader(spec: str) -> Any:
+def make_evader(spec: str, *, trust_model: bool = False) -> Any:
     """An evader from ``NAME[:ARG]``: optimal, random, straight:HEADING, dispersal-juke, universal-juke,
-    barrier-hugger, model:PATH."""
+    barrier-hugger, model:PATH. ``trust_model`` as in `make_pursuer`."""
     name, arg = _split(spec)
     if name not in EVADERS:
         raise ValueError(f"unknown evader {name!r}; choose from {sorted(EVADERS)}")
+    if name == "model":
+        return _model_evader(arg, trust=trust_model)
     return EVADERS[name](arg)
 
 

@@ -89,6 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--max-time", type=float, default=20.0)
     play.add_argument("--seed", type=int, default=0)
     play.add_argument("--json", action="store_true", help="print a JSON object")
+    play.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="let model:PATH load SB3's own .zip where there is no safe export (.npz + .json); loading such a zip "
+        "runs code from the file: only for models you trust (docs/models.md)",
+    )
     _add_params(play)
     value = sub.add_parser("value", help="print the game value (optimal capture time) of a state")
     value.add_argument("--start", type=parse_point, required=True, help="reduced state X,Y")
@@ -123,7 +129,8 @@ def _play(args: argparse.Namespace) -> int:
     from pursuit_env.game.value import game_value
 
     params = _params(args)
-    pursuer, evader = make_pursuer(args.pursuer), make_evader(args.evader)
+    trust = args.trust_model
+    pursuer, evader = make_pursuer(args.pursuer, trust_model=trust), make_evader(args.evader, trust_model=trust)
     ep = simulate(
         pursuer, evader, args.start, params=params, dt=args.dt, max_time=args.max_time, seed=args.seed
     )

@@ -37,6 +37,8 @@ class GameTask:
     dt: float
     max_time: float
     params: GameParams
+    trust_model: bool = False
+    """Let ``model:PATH`` load SB3's own zip (runs code from the file; `policies.registry.make_pursuer`)."""
 
 
 def league_starts(n: int, seed: int, r_min: float = 1.05, r_max: float = 5.0, half_angle: float = np.pi) -> np.ndarray:
@@ -78,16 +80,18 @@ def league_tasks(
     dt: float,
     max_time: float,
     params: GameParams,
+    trust_model: bool = False,
 ) -> list[GameTask]:
     """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
     randomness from the same start. ``starts`` is an array, or a function of the pursuer's spec returning
-    one (so that camera pursuers get starts in view)."""
+    one (so that camera pursuers get starts in view). ``trust_model``: see `GameTask`."""
     tasks = []
     for p in pursuers:
         ps = starts(p) if callable(starts) else starts
         for e in evaders:
             for i, s in enumerate(ps):
-                tasks.append(GameTask(p, e, i, (float(s[0]), float(s[1])), seed + 1000 * i, dt, max_time, params))
+                start = (float(s[0]), float(s[1]))
+                tasks.append(GameTask(p, e, i, start, seed + 1000 * i, dt, max_time, params, trust_model))
     return tasks
 
 
@@ -97,8 +101,8 @@ def play_task(task: GameTask) -> dict:
     from pursuit_env.game.simulate import simulate
     from pursuit_env.game.value import game_value
 
-    pursuer = make_pursuer(task.pursuer)
-    evader = make_evader(resolve_evader_spec(task.evader, task.start_index, task.seed))
+    pursuer = make_pursuer(task.pursuer, trust_model=task.trust_model)
+    evader = make_evader(resolve_evader_spec(task.evader, task.start_index, task.seed), trust_model=task.trust_model)
     ep = simulate(pursuer, evader, task.start, params=task.params, dt=task.dt, max_time=task.max_time, seed=task.seed)
     value = float(game_value(*task.start, task.params))
     return {
@@ -248,8 +252,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pursuit-env benchmark league", description=__doc__)
     parser.add_argument("--pursuers", nargs="+", default=list(DEFAULT_PURSUERS))
     parser.add_argument("--evaders", nargs="+", default=list(DEFAULT_EVADERS))
-    parser.add_argument("--pursuer-model", action="append", default=[], help="add a learned pursuer (SB3 .zip)")
-    parser.add_argument("--evader-model", action="append", default=[], help="add a trained evader (SB3 .zip)")
+    parser.add_argument("--pursuer-model", action="append", default=[], help="add a learned pursuer (model PATH)")
+    parser.add_argument("--evader-model", action="append", default=[], help="add a trained evader (model PATH)")
+    parser.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="let the models load from SB3's own .zip where there is no safe export; runs code from the file",
+    )
     parser.add_argument("--starts", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--dt", type=float, default=0.01)
@@ -269,7 +278,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return league_starts(args.starts, args.seed, half_angle=cones[pursuer])
 
     tasks = league_tasks(
-        pursuers, evaders, starts, seed=args.seed, dt=args.dt, max_time=args.max_time, params=params
+        pursuers,
+        evaders,
+        starts,
+        seed=args.seed,
+        dt=args.dt,
+        max_time=args.max_time,
+        params=params,
+        trust_model=args.trust_model,
     )
     t0 = time.perf_counter()
     if args.backend == "ray":

@@ -10,7 +10,14 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from policies.batched import BatchFeedbackPursuer  # noqa: E402
-from policies.learned import LearnedEvader, LearnedPursuer, load_metadata, model_paths  # noqa: E402
+from policies.learned import (  # noqa: E402
+    LearnedEvader,
+    LearnedPursuer,
+    UntrustedModelError,
+    load_metadata,
+    load_sb3_model,
+    model_files,
+)
 from policies.pursuers import FeedbackPursuer, OpenLoopPursuer  # noqa: E402
 from policies.registry import make_evader, make_pursuer  # noqa: E402
 from pursuit_env import cli  # noqa: E402
@@ -46,14 +53,17 @@ def trained(tmp_path_factory):
 
 
 def test_training_saves_a_model_that_reloads_and_predicts_identically(trained):
-    zip_path, json_path = model_paths(trained.model_path)
-    assert zip_path.is_file() and json_path.is_file()
-    assert list((zip_path.parent / "checkpoints").glob("model_*_steps.zip"))
-    reloaded = LearnedEvader(trained.model_path)
+    files = model_files(trained.model_path)
+    assert files.zip.is_file() and files.metadata.is_file() and files.weights.is_file()
+    assert list((files.zip.parent / "checkpoints").glob("model_*_steps.zip"))
+    reloaded = LearnedEvader(trained.model_path)  # the safe export: SB3's policy class rebuilt, weights copied in
+    assert type(reloaded.model) is type(trained.model.policy) and reloaded.model is not trained.model.policy
     obs = np.random.default_rng(0).uniform(-1, 1, (20, 9)).astype(np.float32)
     a_mem = trained.model.predict(obs, deterministic=True)[0]
     a_disk = reloaded.model.predict(obs, deterministic=True)[0]
     np.testing.assert_array_equal(a_mem, a_disk)
+    a_zip = load_sb3_model(files.zip, "ppo").predict(obs, deterministic=True)[0]  # SB3's own (trusted) zip
+    np.testing.assert_array_equal(a_zip, a_disk)
     # the policy plays the same game from the folder spec of the registry as from memory
     start, params = (2.0, 1.0), GameParams()
     mem = evaluate(
@@ -64,7 +74,7 @@ def test_training_saves_a_model_that_reloads_and_predicts_identically(trained):
         3.0,
     )
     disk = evaluate(
-        lambda: (make_pursuer("feedback"), make_evader(f"model:{zip_path.parent}")),
+        lambda: (make_pursuer("feedback"), make_evader(f"model:{files.zip.parent}")),
         np.array([start]),
         params,
         0.05,
@@ -81,6 +91,8 @@ def test_metadata_round_trips(trained):
     assert meta["role"] == "evader" and meta["pursuer"] == "feedback" and meta["vec_env"] == "native"
     assert meta["num_timesteps"] >= 256 and meta["seed"] == 0
     assert meta["observation"]["fields"][0] == "x" and meta["params"]["v_evader"] == 0.5
+    assert meta["format_version"] == 2 and meta["policy"]["class"] == "ActorCriticPolicy"
+    assert meta["policy"]["kwargs"]["net_arch"] == meta["net_arch"] == [64, 64]
     assert len(meta["evaluations"]) >= 1  # the periodic evaluation at 128 steps
     per_start = meta["final_evaluation"]["per_start"]
     assert len(per_start) == 2
@@ -164,9 +176,32 @@ def test_cli_trains_and_the_model_plays(tmp_path, capsys):
     assert cli.main(argv) == 0
     assert "vs pure-pursuit" in capsys.readouterr().out
     assert load_metadata(out)["algo"] == "a2c"
-    assert cli.main(["play", "--evader", f"model:{out}", "--pursuer", "feedback", "--start", "2,1", "--json"]) == 0
+    files = model_files(out)
+    assert files.weights.is_file() and files.zip.is_file()
+    play = ["play", "--evader", f"model:{out}", "--pursuer", "feedback", "--start", "2,1", "--json"]
+    assert cli.main(play) == 0  # by default: from the safe export
     played = json.loads(capsys.readouterr().out)
     assert played["captured"] and played["regret"] <= 0.02
+    # the league plays it by default too
+    league_argv = ["benchmark", "league", "--pursuers", "feedback", "--evaders", "random", "--evader-model", str(out)]
+    league_argv += ["--starts", "1", "--workers", "1", "--no-progress", "--out", str(tmp_path / "league")]
+    assert cli.main(league_argv) == 0
+    assert f"model:{out}" in capsys.readouterr().out
+    # without the safe export, SB3's zip is refused unless trusted; trusted, it plays the same game
+    weights = files.weights.read_bytes()
+    files.weights.unlink()
+    with pytest.raises(SystemExit) as err:
+        cli.main(play)
+    assert err.value.code == 2 and "--trust-model" in capsys.readouterr().err
+    with pytest.raises(UntrustedModelError):
+        make_evader(f"model:{out}")
+    assert cli.main([*play, "--trust-model"]) == 0
+    assert json.loads(capsys.readouterr().out) == played
+    # and the safe export alone is enough: no zip needed
+    files.weights.write_bytes(weights)
+    files.zip.unlink()
+    assert cli.main(play) == 0
+    assert json.loads(capsys.readouterr().out) == played
     with pytest.raises(SystemExit) as err:
         cli.main(["train-evader", "--pursuer", "teleporter", "--out", str(tmp_path / "x")])
     assert err.value.code == 2 and "must be one of" in capsys.readouterr().err
@@ -179,7 +214,12 @@ def test_cli_trains_a_pursuer_with_sac(tmp_path, capsys):
     assert cli.main(argv) == 0
     meta = load_metadata(out)
     assert meta["role"] == "pursuer" and meta["evader"] == "straight:1.0" and meta["vec_env"] == "dummy"
+    assert meta["policy"]["class"] == "SACPolicy" and model_files(out).weights.is_file()
     pursuer = make_pursuer(f"model:{out}")
     pursuer.reset(GameParams(), np.random.default_rng(0), 0.05)
     u = pursuer.act(np.array([1.0, 2.0]))
     assert u.shape == (2,) and np.all(np.abs(u) <= 1.0)
+    obs = np.random.default_rng(1).uniform(-5, 5, (32, 2)).astype(np.float32)
+    sac = load_sb3_model(out, "sac")  # SB3's own zip (trusted: written by this test)
+    want = sac.predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(pursuer.model.predict(obs, deterministic=True)[0], want)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from policies.learned import model_paths
+from policies.learned import model_files
 from pursuit_env.envs import spaces as sp
 from pursuit_env.experiments.training.config import ALGOS, VEC_ENV_KINDS, TrainConfig
 from pursuit_env.experiments.training.evaluation import _signed
@@ -34,7 +34,11 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--eval-starts", type=int, default=12, help="held-out evaluation starts")
     p.add_argument("--eval-seed", type=int, default=12345)
     p.add_argument("--checkpoint-freq", type=int, default=0, help="checkpoint every N steps (0: none)")
-    p.add_argument("--out", default=default_out, help="output folder: model.zip, model.json, checkpoints/, tb/")
+    p.add_argument(
+        "--out",
+        default=default_out,
+        help="output folder: model.npz + model.json (the safe export), model.zip (SB3's, to resume), checkpoints/, tb/",
+    )
     p.add_argument("--no-tensorboard", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--verbose", type=int, default=1)
@@ -76,13 +80,15 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
 def print_result(result: TrainResult) -> None:
     """One summary line for the final evaluation, and where the model went."""
     meta = result.metadata
+    files = model_files(result.model_path)
     s = meta["final_evaluation"]["summary"]
     opponent = meta.get("pursuer", meta.get("evader"))
     print(
         f"{meta['role']} ({meta['algo']}, {meta['num_timesteps']} steps, seed {meta['seed']}) vs {opponent}: "
         f"captured {s['captured']}/{s['n']}, mean regret {_signed(s['mean_regret'])}, "
         f"max regret {_signed(s['max_regret'])}, mean stretch {_signed(s['mean_stretch'])}; "
-        f"saved {model_paths(result.model_path)[0]} ({meta['wall_time_s']:.1f} s)"
+        f"saved {files.weights} + {files.metadata.name} (safe export) and {files.zip.name} (SB3, to resume) "
+        f"({meta['wall_time_s']:.1f} s)"
     )
 
 

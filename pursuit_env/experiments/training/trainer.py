@@ -1,4 +1,9 @@
-"""The training run of a `TrainConfig`: the SB3 model, callbacks, checkpoints, evaluation and metadata."""
+"""The training run of a `TrainConfig`: the SB3 model, callbacks, checkpoints, evaluation and metadata.
+
+A run saves ``model.npz`` + ``model.json`` (the safe export that ``model:PATH`` loads; `policies.model_io`)
+and SB3's ``model.zip`` (to resume training; loading it runs code from it, so only this trusted copy should
+ever be loaded that way).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from policies.learned import model_paths, observation_layout, params_to_dict, save_metadata
+from policies.learned import export_policy, model_paths, observation_layout, params_to_dict
 from pursuit_env.envs import spaces as sp
 from pursuit_env.experiments.training.callbacks import _callbacks, progress_mode
 from pursuit_env.experiments.training.config import TrainConfig
@@ -68,7 +73,7 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
 
 @dataclass
 class TrainResult:
-    """What `train` returns: the model path, its metadata (as saved) and the final evaluation."""
+    """What `train` returns: the model path, its metadata (as saved, with the ``"policy"`` section) and the model."""
 
     model_path: Path
     metadata: dict[str, Any]
@@ -142,9 +147,9 @@ def train(cfg: TrainConfig) -> TrainResult:
     meta["train_wall_time_s"] = round(train_s, 2)
     meta["wall_time_s"] = round(time.perf_counter() - t0, 2)
     zip_path, _ = model_paths(cfg.model_path)
-    model.save(str(zip_path))
-    save_metadata(cfg.model_path, meta)
-    return TrainResult(cfg.model_path, meta, model)
+    model.save(str(zip_path))  # SB3's own format, to resume training (trusted: we just wrote it)
+    saved = export_policy(model, cfg.model_path, meta)  # model.npz + model.json, what model:PATH loads
+    return TrainResult(cfg.model_path, saved, model)
 
 
 __all__ = ["TrainResult", "base_metadata", "make_model", "train"]
