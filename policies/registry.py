@@ -132,3 +132,36 @@ def make_batch_evader(spec: str) -> Any:
     if name not in BATCH_EVADERS:
         raise ValueError(f"the native vector env has no batched evader {name!r}; choose from {sorted(BATCH_EVADERS)}")
     return BATCH_EVADERS[name](arg)
+
+
+def _check_spec(spec: str, table: dict[str, Callable[..., Any]], role: str) -> None:
+    name, arg = _split(spec)
+    if name not in table:
+        raise ValueError(f"unknown {role} {name!r}; choose from {sorted(table)}")
+    if name == "model":
+        if not arg:
+            raise ValueError(f"{role} 'model' needs a path: model:PATH")
+        from policies.model_io import model_files
+
+        files = model_files(arg)
+        if not (files.weights.is_file() or files.zip.is_file()):
+            raise ValueError(f"no model at {arg}: expected {files.weights} (weights) and {files.metadata} (metadata)")
+    elif name == "straight":
+        _straight(arg)
+    elif name.startswith("visual-"):
+        from policies.visual import ESTIMATORS
+
+        if arg is not None and arg not in ESTIMATORS:
+            raise ValueError(f"{name}:ESTIMATOR takes one of {sorted(ESTIMATORS)}, got {arg!r}")
+    elif arg is not None:
+        raise ValueError(f"{role} {name!r} takes no argument, got {arg!r}")
+
+
+def check_pursuer_spec(spec: str) -> None:
+    """Raise ValueError unless ``spec`` names a pursuer `make_pursuer` can build (nothing is built or loaded)."""
+    _check_spec(spec, PURSUERS, "pursuer")
+
+
+def check_evader_spec(spec: str) -> None:
+    """Raise ValueError unless ``spec`` names an evader `make_evader` can build (nothing is built or loaded)."""
+    _check_spec(spec, EVADERS, "evader")

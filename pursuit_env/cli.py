@@ -1,4 +1,4 @@
-"""The ``pursuit-env`` command line: play a game, print the game value, and run the experiments.
+"""The pursuit-env command line: play a game, print the game value, and run the experiments.
 
 The composition root's front door: ``play`` and ``value`` are here; every other command is the ``main(argv)``
 of a module in `pursuit_env.experiments`, imported only when it runs.
@@ -79,15 +79,26 @@ def _params(args: argparse.Namespace) -> GameParams:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pursuit-env", description=__doc__.split("\n\n")[0])
+    from pursuit_env.experiments.arguments import HelpFormatter, command_parser, positive_float
+
+    parser = command_parser("pursuit-env", __doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    play = sub.add_parser("play", help="play one game and print its outcome")
-    play.add_argument("--pursuer", default="feedback", help="feedback, open-loop, pure-pursuit, visual-...")
-    play.add_argument("--evader", default="optimal", help="optimal, random, straight:HEADING, ...")
-    play.add_argument("--start", type=parse_point, default=(1.08, 0.0), help="evader's reduced state X,Y")
-    play.add_argument("--dt", type=float, default=0.01)
-    play.add_argument("--max-time", type=float, default=20.0)
-    play.add_argument("--seed", type=int, default=0)
+    play = sub.add_parser("play", help="play one game and print its outcome", formatter_class=HelpFormatter)
+    play.add_argument(
+        "--pursuer",
+        default="feedback",
+        help="feedback, open-loop, pure-pursuit, visual-conventional, visual-omni, model:PATH",
+    )
+    play.add_argument(
+        "--evader",
+        default="optimal",
+        help="optimal, unpredictable, random, straight:HEADING, dispersal-juke, "
+        "universal-juke, barrier-hugger, model:PATH",
+    )
+    play.add_argument("--start", type=parse_point, default=(1.08, 0.0), help="evader's reduced state X,Y (m)")
+    play.add_argument("--dt", type=positive_float, default=0.01, help="time step (s)")
+    play.add_argument("--max-time", type=positive_float, default=20.0, help="time limit of the game (s)")
+    play.add_argument("--seed", type=int, default=0, help="seed of the game's one random generator")
     play.add_argument("--json", action="store_true", help="print a JSON object")
     play.add_argument(
         "--trust-model",
@@ -96,9 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
         "runs code from the file: only for models you trust (docs/models.md)",
     )
     _add_params(play)
-    value = sub.add_parser("value", help="print the game value (optimal capture time) of a state")
-    value.add_argument("--start", type=parse_point, required=True, help="reduced state X,Y")
-    value.add_argument("--json", action="store_true")
+    value = sub.add_parser(
+        "value", help="print the game value (optimal capture time) of a state", formatter_class=HelpFormatter
+    )
+    value.add_argument("--start", type=parse_point, required=True, help="reduced state X,Y (m)")
+    value.add_argument("--json", action="store_true", help="print a JSON object")
     _add_params(value)
     for name, (_, text) in COMMANDS.items():
         sub.add_parser(name, help=text, add_help=False)
@@ -112,8 +125,10 @@ def _run_module(module: str, argv: Sequence[str]) -> int:
 
 
 def _group_main(group: str, argv: Sequence[str]) -> int:
+    from pursuit_env.experiments.arguments import command_parser
+
     text, members = GROUPS[group]
-    parser = argparse.ArgumentParser(prog=f"pursuit-env {group}", description=text)
+    parser = command_parser(f"pursuit-env {group}", text)
     sub = parser.add_subparsers(dest="which", required=True, metavar="NAME")
     for name, (_, help_text) in members.items():
         sub.add_parser(name, help=help_text, add_help=False)
@@ -131,9 +146,7 @@ def _play(args: argparse.Namespace) -> int:
     params = _params(args)
     trust = args.trust_model
     pursuer, evader = make_pursuer(args.pursuer, trust_model=trust), make_evader(args.evader, trust_model=trust)
-    ep = simulate(
-        pursuer, evader, args.start, params=params, dt=args.dt, max_time=args.max_time, seed=args.seed
-    )
+    ep = simulate(pursuer, evader, args.start, params=params, dt=args.dt, max_time=args.max_time, seed=args.seed)
     value = float(game_value(*args.start, params))
     out = {
         "pursuer": args.pursuer,

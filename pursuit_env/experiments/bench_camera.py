@@ -6,7 +6,6 @@ The pursuer follows a smooth path around a wandering evader so that the tracker 
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Sequence
 from functools import partial
@@ -21,6 +20,7 @@ from pursuit_env.cameras import (
     PinholeCamera,
     render_markers,
 )
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.vision.detection import MarkerTracker, detect_markers
 
 
@@ -47,8 +47,8 @@ def _median_us(fn, args_list) -> float:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=3000)
+    parser = command_parser("pursuit-env benchmark camera", __doc__)
+    parser.add_argument("--frames", type=positive_int, default=3000, help="frames per camera")
     args = parser.parse_args(argv)
     n = args.frames
     cv2.setNumThreads(1)  # the project's budget is one core

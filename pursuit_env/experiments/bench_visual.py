@@ -10,7 +10,6 @@ Usage: ``pursuit-env benchmark visual [--frames 400] [--repeat 3]``
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
@@ -18,6 +17,7 @@ import numpy as np
 from policies.evaders import OptimalEvader
 from policies.pursuers import FeedbackPursuer
 from policies.visual import VisualPursuer
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.game.law import feedback_wheel_speeds
 from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
@@ -80,9 +80,9 @@ def bench(camera: str, estimator: str, frames: int, repeat: int) -> dict[str, fl
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=300)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap = command_parser("pursuit-env benchmark visual", __doc__)
+    ap.add_argument("--frames", type=positive_int, default=300, help="frames per measurement")
+    ap.add_argument("--repeat", type=positive_int, default=3, help="repetitions (the best is reported)")
     args = ap.parse_args(argv)
     print("| camera | estimator | stage | frames/s |\n|---|---|---|---:|")
     for camera in ("conventional", "omnidirectional"):

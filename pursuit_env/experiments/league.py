@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
 import time
@@ -19,6 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from policies.registry import SCRIPTED_EVADERS
+from pursuit_env.experiments.arguments import (
+    add_overwrite,
+    command_parser,
+    dumps_strict,
+    evader_spec,
+    positive_float,
+    positive_int,
+    prepare_output,
+    pursuer_spec,
+)
 from pursuit_env.params import GameParams
 
 DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
@@ -213,15 +222,28 @@ def markdown_table(summary: Sequence[PairSummary]) -> str:
     return "\n".join(lines)
 
 
+OUTPUT_FILES = {"markdown": "league.md", "csv": "league.csv", "games_csv": "league_games.csv", "json": "league.json"}
+"""The files the league writes into its output folder."""
+
+
+def pursuer_spec_or_exit(parser: argparse.ArgumentParser, spec: str, option: str) -> None:
+    try:
+        pursuer_spec(spec)
+    except argparse.ArgumentTypeError as err:
+        parser.error(f"argument {option}: {err}")
+
+
+def evader_spec_or_exit(parser: argparse.ArgumentParser, spec: str, option: str) -> None:
+    try:
+        evader_spec(spec)
+    except argparse.ArgumentTypeError as err:
+        parser.error(f"argument {option}: {err}")
+
+
 def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], meta: dict) -> dict[str, Path]:
-    """Markdown, CSV (per pair and per game) and JSON outputs."""
+    """Markdown, CSV (per pair and per game) and JSON outputs (strict JSON: a NaN or inf is null)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "markdown": out_dir / "league.md",
-        "csv": out_dir / "league.csv",
-        "games_csv": out_dir / "league_games.csv",
-        "json": out_dir / "league.json",
-    }
+    paths = {key: out_dir / name for key, name in OUTPUT_FILES.items()}
     paths["markdown"].write_text(f"# League\n\n{meta_line(meta)}\n\n{markdown_table(summary)}\n")
     with paths["csv"].open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(asdict(summary[0])))
@@ -232,7 +254,7 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
         w.writeheader()
         w.writerows(rows)
     paths["json"].write_text(
-        json.dumps({"meta": meta, "summary": [asdict(s) for s in summary], "games": rows}, indent=1, allow_nan=True)
+        dumps_strict({"meta": meta, "summary": [asdict(s) for s in summary], "games": rows}, indent=1)
     )
     return paths
 
@@ -249,9 +271,13 @@ def meta_line(meta: dict) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``pursuit-env benchmark league``: play the league and write Markdown, CSV and JSON."""
-    parser = argparse.ArgumentParser(prog="pursuit-env benchmark league", description=__doc__)
-    parser.add_argument("--pursuers", nargs="+", default=list(DEFAULT_PURSUERS))
-    parser.add_argument("--evaders", nargs="+", default=list(DEFAULT_EVADERS))
+    parser = command_parser("pursuit-env benchmark league", __doc__)
+    parser.add_argument(
+        "--pursuers", nargs="+", type=pursuer_spec, default=list(DEFAULT_PURSUERS), help="pursuers (registry names)"
+    )
+    parser.add_argument(
+        "--evaders", nargs="+", type=evader_spec, default=list(DEFAULT_EVADERS), help="evaders (registry names)"
+    )
     parser.add_argument("--pursuer-model", action="append", default=[], help="add a learned pursuer (model PATH)")
     parser.add_argument("--evader-model", action="append", default=[], help="add a trained evader (model PATH)")
     parser.add_argument(
@@ -259,16 +285,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="let the models load from SB3's own .zip where there is no safe export; runs code from the file",
     )
-    parser.add_argument("--starts", type=int, default=40)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--dt", type=float, default=0.01)
-    parser.add_argument("--max-time", type=float, default=30.0)
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    parser.add_argument("--backend", choices=("local", "ray"), default="local")
+    parser.add_argument("--starts", type=positive_int, default=40, help="starts per pursuer (seeded)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the starts and of every game")
+    parser.add_argument("--dt", type=positive_float, default=0.01, help="time step (s)")
+    parser.add_argument("--max-time", type=positive_float, default=30.0, help="a game's time limit (s)")
+    parser.add_argument("--workers", type=positive_int, default=None, help="processes (default: all cores)")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local", help="where the games run")
     parser.add_argument("--ray-address", default=None, help="Ray cluster address (default: a local runtime)")
-    parser.add_argument("--out", type=Path, default=Path("results/league"))
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--out", type=Path, default=Path("results/league"), help="output folder")
+    add_overwrite(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    for path in args.pursuer_model:
+        pursuer_spec_or_exit(parser, f"model:{path}", "--pursuer-model")
+    for path in args.evader_model:
+        evader_spec_or_exit(parser, f"model:{path}", "--evader-model")
+    prepare_output(parser, args.out, args.overwrite, list(OUTPUT_FILES.values()))
     params = GameParams()
     pursuers = list(args.pursuers) + [f"model:{p}" for p in args.pursuer_model]
     evaders = list(args.evaders) + [f"model:{p}" for p in args.evader_model]

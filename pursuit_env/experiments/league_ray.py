@@ -12,7 +12,6 @@ Speed-up from 1 to 2 local workers (prints both times and checks the tables agre
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
@@ -21,6 +20,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from pursuit_env.experiments import league
+from pursuit_env.experiments.arguments import command_parser, positive_float, positive_int
 
 DISTRIBUTED_HINT = (
     "the Ray backend needs Ray, which pins gymnasium 1.2.2: install it in a venv of its own (README, 'Scaling out on "
@@ -130,13 +130,15 @@ def process_speedup(workers: int = 2, n: int = 4_000_000) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Time the league on local Ray runtimes of 1, 2, ... CPUs and check every table equals `run_local`'s."""
-    parser = argparse.ArgumentParser(prog="pursuit-env benchmark ray-speedup", description=main.__doc__)
-    parser.add_argument("--pursuers", nargs="+", default=["feedback", "pure-pursuit"])
-    parser.add_argument("--evaders", nargs="+", default=["optimal", "random", "straight"])
-    parser.add_argument("--starts", type=int, default=6)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--dt", type=float, default=0.01)
-    parser.add_argument("--max-time", type=float, default=20.0)
+    parser = command_parser("pursuit-env benchmark ray-speedup", main.__doc__)
+    parser.add_argument("--pursuers", nargs="+", default=["feedback", "pure-pursuit"], help="pursuers (registry names)")
+    parser.add_argument(
+        "--evaders", nargs="+", default=["optimal", "random", "straight"], help="evaders (registry names)"
+    )
+    parser.add_argument("--starts", type=positive_int, default=6, help="starts per pursuer")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the starts and games")
+    parser.add_argument("--dt", type=positive_float, default=0.01, help="time step (s)")
+    parser.add_argument("--max-time", type=positive_float, default=20.0, help="a game's time limit (s)")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="local runtime sizes (CPUs)")
     args = parser.parse_args(argv)
     from pursuit_env.params import GameParams

@@ -9,7 +9,6 @@ resident set size from /proc/self/statm (Linux), sampled after a warm-up tenth o
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 import traceback
@@ -20,6 +19,7 @@ import numpy as np
 
 from pursuit_env.envs import parallel_env
 from pursuit_env.envs.spaces import EVADER, PURSUER
+from pursuit_env.experiments.arguments import command_parser, positive_int
 
 _BLOCK = 4096
 
@@ -113,10 +113,16 @@ def bench(pursuer_obs: str, steps: int, seed: int = 0, **env_kwargs: Any) -> flo
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=1_000_000)
-    parser.add_argument("--modes", nargs="+", default=["state", "image"], choices=["state", "image", "bearings"])
-    parser.add_argument("--seed", type=int, default=0)
+    parser = command_parser("pursuit-env benchmark soak", __doc__)
+    parser.add_argument("--steps", type=positive_int, default=1_000_000, help="steps per mode")
+    parser.add_argument(
+        "--modes",
+        nargs="+",
+        default=["state", "image"],
+        choices=["state", "image", "bearings"],
+        help="pursuer observation kinds to soak",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the env and the actions")
     parser.add_argument("--bench", action="store_true", help="only time the bare step loop")
     args = parser.parse_args(argv)
     if args.bench:

@@ -10,7 +10,6 @@ never as met; `pip install 'pursuit-env[bench]'` installs the pinned peers.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -25,6 +24,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
+from pursuit_env.experiments.arguments import command_parser  # noqa: E402
 from pursuit_env.params import GameParams  # noqa: E402
 
 GOALS = {
@@ -478,9 +478,11 @@ def markdown(result: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env benchmark speed", description=__doc__)
+    parser = command_parser("pursuit-env benchmark speed", __doc__)
     parser.add_argument("--quick", action="store_true", help="1 s per figure and N up to 10,000")
-    parser.add_argument("--out", type=Path, default=Path("results/speed"))
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/speed"), help="output folder of speed.md and speed.json"
+    )
     args = parser.parse_args(argv)
     result = run(args.quick)
     args.out.mkdir(parents=True, exist_ok=True)

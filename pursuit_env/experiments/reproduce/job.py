@@ -11,13 +11,13 @@ beside the world view), ``results.md`` (one table and the figure list) and ``res
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from pursuit_env.experiments.arguments import command_parser
 from pursuit_env.experiments.reproduce.animation import write_animation
 from pursuit_env.experiments.reproduce.camera_figures import plot_camera_image, plot_image_tracks
 from pursuit_env.experiments.reproduce.experiments import (
@@ -78,7 +78,7 @@ def copy_gallery(out: Path, dest: Path) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env reproduce", description=__doc__.split("\n\n")[0])
+    parser = command_parser("pursuit-env reproduce", __doc__)
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every game (default 0)")
     parser.add_argument("--quick", action="store_true", help="fewer animation frames, lower-resolution figures")

@@ -10,7 +10,6 @@ Usage: ``pursuit-env study accuracy-trifocal [--trials 300] [--seed 0] [--no-wri
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 import timeit
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.vision.trifocal import (
     Pose,
     TrifocalEstimator,
@@ -73,9 +73,7 @@ def random_pose(rng: np.random.Generator, s: Setup) -> Pose:
     return Pose.from_center(c[0], c[1], toward + off)
 
 
-def observe(
-    rng: np.random.Generator, X: NDArray, pose: Pose, sigma_px: float, s: Setup
-) -> tuple[NDArray, NDArray]:
+def observe(rng: np.random.Generator, X: NDArray, pose: Pose, sigma_px: float, s: Setup) -> tuple[NDArray, NDArray]:
     """Noisy 1D points of X in a view, and each bearing's noise std (rad) for the Cramer-Rao bound."""
     t = bearings_from_points(project(X, pose.phi3, pose.tx3, pose.ty3))
     if s.camera == "conventional":
@@ -176,10 +174,7 @@ def timing(seed: int) -> list[str]:
     for k, kw in ESTIMATORS.items():
         est = TrifocalEstimator(s.d_e, s.d_i, **kw)
         est.initialize(u, v)
-        t = (
-            min(timeit.repeat(lambda est=est: est.estimate(w), number=300, repeat=7, timer=time.process_time))
-            / 300
-        )
+        t = min(timeit.repeat(lambda est=est: est.estimate(w), number=300, repeat=7, timer=time.process_time)) / 300
         lines.append(f"| {k} | {t * 1e6:.0f} | {1 / t:.0f} |")
     lines.append("")
     lines.append(f"(Reference on the same run: one 10-element numpy multiply took {ref * 1e6:.2f} us.)")
@@ -187,9 +182,9 @@ def timing(seed: int) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=300)
-    parser.add_argument("--seed", type=int, default=0)
+    parser = command_parser("pursuit-env study accuracy-trifocal", __doc__)
+    parser.add_argument("--trials", type=positive_int, default=300, help="random poses per cell")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the poses and the noise")
     parser.add_argument("--no-write", action="store_true", help="print only, do not write the docs file")
     args = parser.parse_args(argv)
     base = Setup()

@@ -14,7 +14,6 @@ Usage: ``pursuit-env study accuracy-visual [--trials 150] [--games 8] [--seed 0]
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 from policies.evaders import RandomEvader, UnpredictableEvader
 from policies.visual import DEFAULT_AUX_FRAMES, VisualPursuer, join_truth
 from pursuit_env.cameras import ImageNoise, MarkerPattern, PinholeCamera, observe, render_markers
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 from pursuit_env.vision.detection import detect_markers
@@ -166,11 +166,11 @@ def row(label: str, est: str, err: np.ndarray, rel: np.ndarray, failed: str, bol
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=150)
-    ap.add_argument("--games", type=int, default=8)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--no-write", action="store_true")
+    ap = command_parser("pursuit-env study accuracy-visual", __doc__)
+    ap.add_argument("--trials", type=positive_int, default=150, help="random static poses per cell")
+    ap.add_argument("--games", type=positive_int, default=8, help="games per evader in part 2")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the poses, noise and games")
+    ap.add_argument("--no-write", action="store_true", help="print only, do not write the docs file")
     args = ap.parse_args(argv)
     t0 = time.time()
     head = "| configuration | estimator | median cm | p95 cm | median % range | p95 % range | failed % |\n"

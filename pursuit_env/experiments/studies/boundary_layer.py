@@ -10,12 +10,12 @@ Usage: ``pursuit-env study boundary-layer [--values 0 0.2 0.3 0.4] [--seeds 0 1 
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.experiments.league import league_starts, start_cone
 
 CAMERAS = {"conventional": "visual-conventional", "omnidirectional": "visual-omni"}
@@ -34,12 +34,18 @@ def regret(task: tuple[str, float, tuple[float, float], int]) -> float:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--values", type=float, nargs="+", default=[0.0, 0.2, 0.3, 0.4])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
-    ap.add_argument("--starts", type=int, default=20)
-    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERAS), default=list(CAMERAS))
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap = command_parser("pursuit-env study boundary-layer", __doc__)
+    ap.add_argument(
+        "--values",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.2, 0.3, 0.4],
+        help="boundary-layer widths (units of the bearing noise)",
+    )
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="start-set seeds (the league's)")
+    ap.add_argument("--starts", type=positive_int, default=20, help="starts per seed")
+    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERAS), default=list(CAMERAS), help="cameras to play")
+    ap.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="processes")
     args = ap.parse_args(argv)
     print("| camera | start seed | boundary_layer (x sigma_b) | games | mean regret (s) | max regret (s) |")
     print("|---|---:|---:|---:|---:|---:|")

@@ -7,7 +7,6 @@ pursuers (and of the state-feedback law) and their median estimation error (% of
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Sequence
@@ -18,6 +17,7 @@ import numpy as np
 from policies import FeedbackPursuer, OptimalEvader, UnpredictableEvader
 from policies.visual import VisualPursuer, join_truth
 from pursuit_env import GameParams, simulate
+from pursuit_env.experiments.arguments import command_parser, positive_int
 
 START = (1.07, 1.97)
 EVADERS = {"optimal": OptimalEvader, "unpredictable": UnpredictableEvader}
@@ -74,9 +74,11 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=Path("docs/calibration_games.md"))
+    parser = command_parser("pursuit-env study calibration-games", __doc__)
+    parser.add_argument("--seeds", type=positive_int, default=3, help="seeds per game")
+    parser.add_argument(
+        "--out", type=Path, default=Path("docs/calibration_games.md"), help="the Markdown table it writes"
+    )
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     rows = run(args.seeds)

@@ -11,13 +11,13 @@ Table 1: the three-view linear method (C1, C2 and C3 orbiting the evader by the 
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from pursuit_env.experiments.arguments import command_parser
 from pursuit_env.vision.calibration import (
     CalibrationError,
     calibrate_from_rotation,
@@ -166,12 +166,12 @@ def table_recipes(rng: np.random.Generator, trials: int, sigma: float = 0.5) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = command_parser("pursuit-env study calibration", __doc__)
     parser.add_argument("--trials", type=int, default=200, help="trials per cell of table 1")
     parser.add_argument("--ba-trials", type=int, default=30, help="of those, bundle-adjusted")
     parser.add_argument("--recipe-trials", type=int, default=200, help="trials per recipe")
-    parser.add_argument("--seed", type=int, default=2000)
-    parser.add_argument("--out", type=Path, default=Path("docs/calibration.md"))
+    parser.add_argument("--seed", type=int, default=2000, help="seed of the trials")
+    parser.add_argument("--out", type=Path, default=Path("docs/calibration.md"), help="the Markdown table it writes")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()

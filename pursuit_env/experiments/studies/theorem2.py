@@ -10,13 +10,13 @@ Usage: ``pursuit-env study theorem2 [--starts 6] [--seed 0]``
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
 
 from policies.registry import SCRIPTED_EVADERS, make_evader
 from policies.visual import STATUS_OUT_OF_VIEW, VisualPursuer
+from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 
@@ -31,9 +31,9 @@ def run(camera: str, evader: str, start: tuple[float, float], seed: int) -> tupl
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--starts", type=int, default=6)
-    ap.add_argument("--seed", type=int, default=0)
+    ap = command_parser("pursuit-env study theorem2", __doc__)
+    ap.add_argument("--starts", type=positive_int, default=6, help="starts per evader")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the starts")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     r = rng.uniform(1.2, 4.0, args.starts)

@@ -6,6 +6,14 @@ import argparse
 
 from policies.learned import model_files
 from pursuit_env.envs import spaces as sp
+from pursuit_env.experiments.arguments import (
+    add_overwrite,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    prepare_output,
+)
 from pursuit_env.experiments.training.config import ALGOS, VEC_ENV_KINDS, TrainConfig
 from pursuit_env.experiments.training.evaluation import _signed
 from pursuit_env.experiments.training.trainer import TrainResult
@@ -14,38 +22,59 @@ from pursuit_env.params import GameParams
 # --- command line ----------------------------------------------------------------------------------------------
 
 
+TRAINING_OUTPUTS = ["model.zip", "model.json", "model.npz", "checkpoints", "tb"]
+"""What a training run writes into --out (a second run into the same folder needs --overwrite)."""
+
+
 def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     """Flags shared by train-evader and train-pursuer."""
     d = GameParams()
-    p.add_argument("--algo", choices=ALGOS, default="ppo", help="SB3 algorithm (default: ppo)")
-    p.add_argument("--timesteps", type=int, default=100_000, help="training steps (all envs together)")
-    p.add_argument("--n-envs", type=int, default=8, help="parallel envs")
+    p.add_argument("--algo", choices=ALGOS, default="ppo", help="SB3 algorithm")
+    p.add_argument("--timesteps", type=positive_int, default=100_000, help="training steps (all envs together)")
+    p.add_argument("--n-envs", type=positive_int, default=8, help="parallel envs")
     p.add_argument("--vec-env", choices=VEC_ENV_KINDS, default="auto", help="native numpy env, subproc or dummy")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--dt", type=float, default=0.05, help="time step of training (s)")
-    p.add_argument("--eval-dt", type=float, default=None, help="time step of evaluation (default: --dt)")
-    p.add_argument("--max-time", type=float, default=20.0, help="episode length limit (s)")
-    p.add_argument("--start-radius-max", type=float, default=sp.DEFAULT_START_RADIUS_MAX, help="starts within (m)")
-    p.add_argument("--start-pool", type=int, default=None, help="K fixed training starts (0: continuous annulus)")
-    p.add_argument("--shaping", type=float, default=1.0, help="distance-shaping weight of the training reward")
-    p.add_argument("--gamma", type=float, default=0.99)
-    p.add_argument("--learning-rate", type=float, default=3e-4)
-    p.add_argument("--eval-freq", type=int, default=0, help="evaluate every N steps (0: only at the end)")
-    p.add_argument("--eval-starts", type=int, default=12, help="held-out evaluation starts")
-    p.add_argument("--eval-seed", type=int, default=12345)
-    p.add_argument("--checkpoint-freq", type=int, default=0, help="checkpoint every N steps (0: none)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the model, the envs and the training starts")
+    p.add_argument("--dt", type=positive_float, default=0.05, help="time step of training (s)")
+    p.add_argument("--eval-dt", type=positive_float, default=None, help="time step of evaluation (default: --dt)")
+    p.add_argument("--max-time", type=positive_float, default=20.0, help="episode length limit (s)")
+    p.add_argument(
+        "--start-radius-max", type=positive_float, default=sp.DEFAULT_START_RADIUS_MAX, help="starts within (m)"
+    )
+    p.add_argument(
+        "--start-pool", type=non_negative_int, default=None, help="K fixed training starts (0: continuous annulus)"
+    )
+    p.add_argument(
+        "--shaping", type=non_negative_float, default=1.0, help="distance-shaping weight of the training reward"
+    )
+    p.add_argument("--gamma", type=positive_float, default=0.99, help="discount factor, in (0, 1]")
+    p.add_argument("--learning-rate", type=positive_float, default=3e-4, help="the optimizer's learning rate")
+    p.add_argument("--eval-freq", type=non_negative_int, default=0, help="evaluate every N steps (0: only at the end)")
+    p.add_argument("--eval-starts", type=positive_int, default=12, help="held-out evaluation starts")
+    p.add_argument("--eval-seed", type=int, default=12345, help="seed of the held-out evaluation starts")
+    p.add_argument("--checkpoint-freq", type=non_negative_int, default=0, help="checkpoint every N steps (0: none)")
     p.add_argument(
         "--out",
         default=default_out,
         help="output folder: model.npz + model.json (the safe export), model.zip (SB3's, to resume), checkpoints/, tb/",
     )
-    p.add_argument("--no-tensorboard", action="store_true")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--verbose", type=int, default=1)
-    p.add_argument("--vp", type=float, default=d.v_pursuer, help="pursuer speed Vp (m/s)")
-    p.add_argument("--ve", type=float, default=d.v_evader, help="evader speed Ve (m/s)")
-    p.add_argument("--b", type=float, default=d.b, help="half wheel base b (m)")
-    p.add_argument("--l", type=float, default=d.l, help="capture distance l (m)")
+    add_overwrite(p)
+    p.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="a model:PATH opponent may load from SB3's own .zip where it has no safe export; runs code from the file",
+    )
+    p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs in --out/tb")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--verbose", type=non_negative_int, default=1, help="0 quiet, 1 the summary, 2 SB3's logs too")
+    p.add_argument("--vp", type=positive_float, default=d.v_pursuer, help="pursuer speed Vp (m/s)")
+    p.add_argument("--ve", type=positive_float, default=d.v_evader, help="evader speed Ve (m/s)")
+    p.add_argument("--b", type=positive_float, default=d.b, help="half wheel base b (m)")
+    p.add_argument("--l", type=positive_float, default=d.l, help="capture distance l (m)")
+
+
+def check_output(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse an --out that is a file, cannot be made, or holds an earlier run (without --overwrite)."""
+    prepare_output(parser, args.out, args.overwrite, TRAINING_OUTPUTS)
 
 
 def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_pool: int) -> TrainConfig:
@@ -74,6 +103,7 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         tensorboard=not args.no_tensorboard,
         progress=not args.no_progress,
         verbose=args.verbose,
+        trust_model=args.trust_model,
     )
 
 
@@ -92,4 +122,4 @@ def print_result(result: TrainResult) -> None:
     )
 
 
-__all__ = ["add_common_arguments", "config_from_args", "print_result"]
+__all__ = ["TRAINING_OUTPUTS", "add_common_arguments", "check_output", "config_from_args", "print_result"]

@@ -51,6 +51,7 @@ class TrainConfig:
     progress: bool = True
     torch_threads: int = 1
     verbose: int = 0
+    trust_model: bool = False  # a model:PATH opponent may load from SB3's zip (runs code from it)
 
     def __post_init__(self) -> None:
         if self.role not in ("evader", "pursuer"):

@@ -53,7 +53,7 @@ def open_loop_plans(starts: np.ndarray, params: GameParams, dt: float) -> dict[t
     return pursuer.cache
 
 
-def build_pursuer(spec: str, plan_cache: dict[tuple, np.ndarray] | None = None) -> Any:
+def build_pursuer(spec: str, plan_cache: dict[tuple, np.ndarray] | None = None, trust_model: bool = False) -> Any:
     """A fixed pursuer by name (PURSUER_CHOICES or model:PATH); open-loop plans are cached."""
     name = spec.partition(":")[0]
     if name not in PURSUER_CHOICES and name != "model":
@@ -68,12 +68,12 @@ def build_pursuer(spec: str, plan_cache: dict[tuple, np.ndarray] | None = None) 
                 f"pursuer {spec!r} needs policies.visual.VisualPursuer, which is not importable ({err}); "
                 "choose feedback, open-loop or pure-pursuit"
             ) from err
-    return make_pursuer(spec)
+    return make_pursuer(spec, trust_model=trust_model)
 
 
-def build_evader(spec: str) -> Any:
+def build_evader(spec: str, trust_model: bool = False) -> Any:
     """A fixed evader by registry spec (optimal, random, ..., model:PATH)."""
-    return make_evader(spec)
+    return make_evader(spec, trust_model=trust_model)
 
 
 __all__ = ["PURSUER_CHOICES", "CachedOpenLoopPursuer", "build_evader", "build_pursuer", "open_loop_plans", "plan_key"]

@@ -17,25 +17,31 @@ the model is then ``--evader model:runs/evader-pp`` in ``play`` and in the bench
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
 from dataclasses import asdict
 
-from pursuit_env.experiments.training.command_line import add_common_arguments, config_from_args, print_result
+from pursuit_env.experiments.arguments import command_parser
+from pursuit_env.experiments.training.command_line import (
+    add_common_arguments,
+    check_output,
+    config_from_args,
+    print_result,
+)
 from pursuit_env.experiments.training.opponents import PURSUER_CHOICES, build_pursuer
 from pursuit_env.experiments.training.trainer import train
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env train-evader", description=__doc__.split("\n\n")[0])
+    parser = command_parser("pursuit-env train-evader", __doc__)
     parser.add_argument("--pursuer", default="feedback", help=f"fixed pursuer: {', '.join(PURSUER_CHOICES)}")
     add_common_arguments(parser, "runs/evader")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     pool = args.start_pool if args.start_pool is not None else (64 if args.pursuer == "open-loop" else 0)
     try:
-        build_pursuer(args.pursuer)  # fail before any work on an unknown or unavailable pursuer
+        build_pursuer(args.pursuer, trust_model=args.trust_model)  # fail before any work on a bad pursuer
+        check_output(parser, args)
         cfg = config_from_args(args, "evader", args.pursuer, pool)
         result = train(cfg)
     except ValueError as err:

@@ -12,23 +12,29 @@ the model is then ``--pursuer model:runs/pursuer-random``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 
 from policies.registry import SCRIPTED_EVADERS
-from pursuit_env.experiments.training.command_line import add_common_arguments, config_from_args, print_result
+from pursuit_env.experiments.arguments import command_parser
+from pursuit_env.experiments.training.command_line import (
+    add_common_arguments,
+    check_output,
+    config_from_args,
+    print_result,
+)
 from pursuit_env.experiments.training.opponents import build_evader
 from pursuit_env.experiments.training.trainer import train
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env train-pursuer", description=__doc__.split("\n\n")[0])
+    parser = command_parser("pursuit-env train-pursuer", __doc__)
     parser.add_argument("--evader", default="random", help=f"fixed evader: {', '.join(SCRIPTED_EVADERS)} or model:PATH")
     add_common_arguments(parser, "runs/pursuer")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
-        build_evader(args.evader)  # fail before any work on an unknown evader or a bad model path
+        build_evader(args.evader, trust_model=args.trust_model)  # fail before any work on a bad evader
+        check_output(parser, args)
         cfg = config_from_args(args, "pursuer", args.evader, args.start_pool or 0)
         result = train(cfg)
     except ValueError as err:

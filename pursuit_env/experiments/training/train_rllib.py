@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from pursuit_env.experiments.arguments import command_parser, positive_float, positive_int
+
 DISTRIBUTED_HINT = (
     "train-rllib needs Ray, which pins gymnasium 1.2.2: install it in a venv of its own (README, 'Scaling out on "
     "Ray'): python3 -m venv .venv-ray && .venv-ray/bin/pip install torch==2.13.0 && "
@@ -166,23 +168,30 @@ def measure_sampling(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pursuit-env train-rllib", description=__doc__.split("\n\n")[0])
-    p.add_argument("--pursuer", choices=("feedback", "learned"), default="feedback")
-    p.add_argument("--train", choices=("evader", "both"), default="evader")
+    p = command_parser("pursuit-env train-rllib", __doc__)
+    p.add_argument(
+        "--pursuer",
+        choices=("feedback", "learned"),
+        default="feedback",
+        help="the pursuer: the Theorem 1 law, or a learned RLModule",
+    )
+    p.add_argument("--train", choices=("evader", "both"), default="evader", help="which side(s) learn")
     p.add_argument("--iterations", type=int, default=10, help="PPO iterations (each one train batch)")
     p.add_argument("--num-env-runners", type=int, default=None, help="sampling actors (default: one per CPU)")
     p.add_argument("--num-envs-per-env-runner", type=int, default=8, help="envs stepped together per runner")
     p.add_argument("--train-batch-size", type=int, default=2000, help="env steps per iteration")
-    p.add_argument("--minibatch-size", type=int, default=250)
-    p.add_argument("--num-epochs", type=int, default=5)
-    p.add_argument("--lr", type=float, default=3e-4)
-    p.add_argument("--gamma", type=float, default=0.99)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--pursuer-obs", choices=("state", "bearings", "image"), default="state")
+    p.add_argument("--minibatch-size", type=positive_int, default=250, help="PPO minibatch size")
+    p.add_argument("--num-epochs", type=positive_int, default=5, help="PPO epochs per iteration")
+    p.add_argument("--lr", type=positive_float, default=3e-4, help="learning rate")
+    p.add_argument("--gamma", type=positive_float, default=0.99, help="discount factor, in (0, 1]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the algorithm and the envs")
+    p.add_argument(
+        "--pursuer-obs", choices=("state", "bearings", "image"), default="state", help="the pursuer's observation kind"
+    )
     p.add_argument("--dt", type=float, default=0.05, help="env time step (s)")
     p.add_argument("--max-time", type=float, default=20.0, help="episode length limit (s)")
     p.add_argument("--shaping", type=float, default=1.0, help="distance-shaping weight of the reward")
-    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/rllib"))
+    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/rllib"), help="where the final checkpoint goes")
     p.add_argument("--checkpoint-every", type=int, default=0, help="also checkpoint every N iterations (0: no)")
     p.add_argument("--restore", type=Path, default=None, help="checkpoint folder to continue from")
     p.add_argument("--address", default=None, help="Ray cluster address (default: start a local runtime)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -122,6 +123,12 @@ def train(cfg: TrainConfig) -> TrainResult:
         plan_cache = open_loop_plans(pool, cfg.params, cfg.dt) if pool is not None else {}
     meta = base_metadata(cfg)
     tb = str(out / "tb") if cfg.tensorboard and importlib.util.find_spec("tensorboard") is not None else None
+    if cfg.tensorboard and tb is None:
+        warnings.warn(
+            "tensorboard is not installed, so there are no TensorBoard logs in tb/: "
+            "pip install 'pursuit-env[train]' (or tensorboard), or pass --no-tensorboard",
+            stacklevel=2,
+        )
     meta["tensorboard_log"] = tb
     venv = make_vec_env(cfg, pool, plan_cache)
     model = make_model(cfg, venv, tb)

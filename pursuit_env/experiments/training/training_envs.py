@@ -47,9 +47,9 @@ def make_single_env(
         shaping=cfg.shaping,
     )
     if cfg.role == "evader":
-        env: gym.Env = EvaderEnv(pursuer=build_pursuer(cfg.opponent, plan_cache), **common)
+        env: gym.Env = EvaderEnv(pursuer=build_pursuer(cfg.opponent, plan_cache, cfg.trust_model), **common)
     else:
-        env = PursuerEnv(evader=build_evader(cfg.opponent), pursuer_obs="state", **common)
+        env = PursuerEnv(evader=build_evader(cfg.opponent, cfg.trust_model), pursuer_obs="state", **common)
     return StartPool(env, pool, seed) if pool is not None else env
 
 

@@ -9,7 +9,6 @@ times against `game_value`; regret = capture time - value). ``--quick`` is a smo
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import importlib.util
 import json
@@ -25,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from pursuit_env.experiments.arguments import command_parser, positive_float, positive_int
 from pursuit_env.params import GameParams
 
 OUT_DIR = Path("runs/training_report")
@@ -95,14 +95,14 @@ def _row_summary(results: list[dict], max_time: float) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pursuit-env training-report", description=__doc__.split("\n\n")[0])
+    parser = command_parser("pursuit-env training-report", __doc__)
     parser.add_argument("--quick", action="store_true", help="5%% of the training budget (a smoke test)")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--eval-starts", type=int, default=16)
-    parser.add_argument("--eval-dt", type=float, default=0.01)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=str(OUT_DIR))
-    parser.add_argument("--doc", default=str(DOC))
+    parser.add_argument("--workers", type=positive_int, default=2, help="training processes")
+    parser.add_argument("--eval-starts", type=positive_int, default=16, help="held-out evaluation starts per pair")
+    parser.add_argument("--eval-dt", type=positive_float, default=0.01, help="time step of the evaluation games (s)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the training runs")
+    parser.add_argument("--out", default=str(OUT_DIR), help="folder of the models and results.json")
+    parser.add_argument("--doc", default=str(DOC), help="the Markdown report it writes")
     parser.add_argument("--eval-only", action="store_true", help="reuse the models already in OUT")
     parser.add_argument("--render-only", action="store_true", help="rewrite the doc from OUT/results.json")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
