@@ -66,6 +66,34 @@ def parse_point(text: str) -> tuple[float, float]:
     return x, y
 
 
+POINT_OPTIONS = ("--start",)
+"""Options whose argument is a point ``X,Y``: see ``join_point_options``."""
+
+
+def join_point_options(argv: Sequence[str], options: Sequence[str] = POINT_OPTIONS) -> list[str]:
+    """``--start X,Y`` -> ``--start=X,Y`` where ``X,Y`` parses as a point (``parse_point``).
+
+    argparse takes an argument that starts with '-' and is not a plain negative number (``-3,0``) for an
+    option; joined, ``--start -3,0`` works. Anything else is left for argparse to accept or reject.
+    """
+    out: list[str] = []
+    argv = list(argv)
+    i = 0
+    while i < len(argv):
+        if argv[i] in options and i + 1 < len(argv):
+            try:
+                parse_point(argv[i + 1])
+            except argparse.ArgumentTypeError:
+                pass
+            else:
+                out.append(f"{argv[i]}={argv[i + 1]}")
+                i += 2
+                continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 def _add_params(p: argparse.ArgumentParser) -> None:
     d = GameParams()
     p.add_argument("--vp", type=float, default=d.v_pursuer, help="pursuer speed Vp (m/s)")
@@ -155,11 +183,13 @@ def _play(args: argparse.Namespace) -> int:
 
 
 def _value(args: argparse.Namespace) -> int:
+    """Print the game value; parameters outside ``GameParams.closed_form_value`` are refused (exit 2, the
+    condition named) rather than given a wrong number."""
     from pursuit_env.game.partition import REGION_NAMES, classify
     from pursuit_env.game.value import game_value
 
     params = _params(args)
-    v = float(game_value(*args.start, params))
+    v = float(game_value(*args.start, params, method="exact"))
     region = REGION_NAMES[int(classify(np.array(args.start), params))]
     if args.json:
         print(json.dumps({"start": list(args.start), "game_value": v, "region": region}))
@@ -175,6 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv and argv[0] in GROUPS:
         return _group_main(argv[0], argv[1:])
     parser = build_parser()
+    if argv and argv[0] == "value":
+        argv = join_point_options(argv)
     args = parser.parse_args(argv)
     try:
         return _play(args) if args.command == "play" else _value(args)

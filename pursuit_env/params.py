@@ -10,6 +10,17 @@ from dataclasses import dataclass
 class GameParams:
     """The paper's Vp, Ve, b and l (Sec. 2); defaults are the Sec. 6 values.
 
+    Every set with 0 < Ve < Vp and l >= b is accepted (the game and the feedback law are defined for it), but
+    the game value by the method of characteristics (``pursuit_env.game.value``, Theorem 1's structure) covers
+    only the sets where ``closed_form_value`` is True:
+
+        rho_v^2 (1 + rho_v^2 rho_d^2) < 1     (with b = l: Ve/Vp < 0.786),
+
+    equivalently ``sliding_limit`` < ``y_c``: the universal surface's sliding mode closes the distance all the
+    way from y_c, the tributary angle atan(rho_v rho_d) is below S, the barrier ends (Lemma 1 point) before it
+    reaches the y-axis (Lemma 5). Outside it the structure of the characteristics changes and ``game_value``
+    refuses with an error naming the condition (docs/value.md has the evidence).
+
     Attributes:
         v_pursuer: maximal wheel speed Vp of the DDR (m/s); also its top translational speed.
         v_evader: maximal speed Ve of the omnidirectional evader (m/s), 0 < Ve < Vp.
@@ -90,3 +101,22 @@ class GameParams:
         """Bearing phi_TS = atan(x/y) of the Lemma 1 point, the TS's upper bound in phi (Lemma 1)."""
         x, y = self.lemma1_point
         return math.atan2(x, y)
+
+    @property
+    def sliding_limit(self) -> float:
+        """y* = b Ve / sqrt(Vp^2 - Ve^2): on the y-axis the universal surface's sliding mode closes in only for y > y*.
+
+        Holding the evader dead ahead (x = 0) against its best escape, atan(b/y) off the line of sight, the
+        distance falls at Vp - Ve sqrt(1 + b^2/y^2), positive exactly for y > y* (docs/value.md).
+        """
+        return self.b * self.v_evader / math.sqrt((self.v_pursuer - self.v_evader) * (self.v_pursuer + self.v_evader))
+
+    @property
+    def closed_form_value(self) -> bool:
+        """Whether the characteristics value covers these parameters: y* = ``sliding_limit`` < ``y_c``.
+
+        Equivalent to rho_v^2 (1 + rho_v^2 rho_d^2) < 1, to atan(rho_v rho_d) < S (Lemma 8's tributary angle
+        below the BUP's) and to the Lemma 1 point lying right of the y-axis (the barrier ends before it reaches
+        the axis; Lemma 5's condition for the barrier to cross the y-axis fails).
+        """
+        return self.sliding_limit < self.y_c

@@ -48,3 +48,28 @@ def test_non_numbers_are_rejected():
 def test_frozen():
     with pytest.raises(AttributeError):
         GameParams().b = 2.0
+
+
+def sliding_closing_rate(p, y):
+    """How fast the US's sliding mode closes at (0, y): Vp - Ve sqrt(1 + b^2/y^2) (the evader's best escape)."""
+    return p.v_pursuer - p.v_evader * math.sqrt(1 + (p.b / y) ** 2)
+
+
+@pytest.mark.parametrize("rho", [0.1, 0.5, 0.75, 0.786, 0.7862, 0.85, 0.98])
+@pytest.mark.parametrize("rho_d", [0.01, 0.5, 1.0])
+def test_closed_form_domain_is_where_the_us_closes_from_y_c(rho, rho_d):
+    p = GameParams(v_pursuer=1.3, v_evader=1.3 * rho, b=rho_d * 0.8, l=0.8)
+    # y* is the root of the closing rate; the domain is y* < y_c; and the three equivalent forms of it.
+    assert sliding_closing_rate(p, p.sliding_limit) == pytest.approx(0.0, abs=1e-12)
+    assert sliding_closing_rate(p, 1.001 * p.sliding_limit) > 0 > sliding_closing_rate(p, 0.999 * p.sliding_limit)
+    assert p.closed_form_value == (sliding_closing_rate(p, p.y_c) > 0)
+    assert p.closed_form_value == (p.rho_v**2 * (1 + p.rho_v**2 * p.rho_d**2) < 1)
+    assert p.closed_form_value == (p.tributary_angle < p.S)  # Lemma 8's tributary below the BUP
+    assert p.closed_form_value == (p.lemma1_point[0] > 0)  # the barrier ends before the y-axis (Lemma 5)
+
+
+def test_the_issues_fast_evader_is_outside_the_domain():
+    assert GameParams().closed_form_value
+    p = GameParams(v_evader=0.85)
+    assert not p.closed_form_value
+    assert p.y_c < 1.5 < p.sliding_limit  # (0, 1.5): the sliding mode cannot close in there

@@ -33,6 +33,7 @@ GOALS = {
     "parallel_image_vs_mpe2_rgb": 5.0,
     "vector_feedback_vs_floor": 0.5,
     "visual_fps": 2000.0,
+    "game_value_fast_states_per_s": 1e6,
 }
 """The project's speed goals; a goal that compares with a peer is *not measured* when the peer is missing."""
 
@@ -270,6 +271,25 @@ def visual_rate(camera: str, budget: float, render: str | None) -> float | None:
     return timed(run, budget)
 
 
+def game_value_figures(budget: float, n: int = 100_000, n_exact: int = 256) -> tuple[float, float, float]:
+    """(states/s of ``game_value(method="fast")`` on n states, states/s of the exact path on n_exact of them,
+    max |fast - exact| in s on those n_exact). States: r ~ U(1.05, 5) m at uniform bearings (the env's starts);
+    the fast path's table is built (or loaded from the cache) before timing."""
+    from pursuit_env.game.value import game_value, value_table
+
+    params = GameParams()
+    rng = np.random.default_rng(0)
+    r, a = rng.uniform(1.05, 5.0, n), rng.uniform(-np.pi, np.pi, n)
+    x, y = r * np.sin(a), r * np.cos(a)
+    value_table(params)
+    fast = timed(lambda: (game_value(x, y, params, method="fast"), n)[1], budget)
+    xs, ys = x[:n_exact], y[:n_exact]
+    exact = timed(lambda: (game_value(xs, ys, params, method="exact"), n_exact)[1], budget, windows=1)
+    difference = game_value(xs, ys, params, method="fast") - game_value(xs, ys, params, method="exact")
+    error = float(np.max(np.abs(difference)))
+    return fast, exact, error
+
+
 def memory_per_env(make: Callable[[], object]) -> float:
     """Bytes allocated by creating, resetting and stepping one env (tracemalloc, Python + numpy)."""
     tracemalloc.start()
@@ -419,6 +439,14 @@ def run(quick: bool) -> dict:
                 ">= 2,000 frames/s",
                 fps >= GOALS["visual_fps"],
             )
+
+    print("Game value (states/s, one core)", flush=True)
+    fast, exact, error = game_value_figures(b)
+    goal = GOALS["game_value_fast_states_per_s"]
+    row("game_value (fast), 100,000 states", fast, "states/s", "exact path", exact, ">= 1,000,000 states/s",
+        fast >= goal)
+    row("game_value (fast), max error vs the exact path, 256 states", error * 1e6, "us", "-", None,
+        "(information)", None)
 
     print("Memory", flush=True)
     mem_state = memory_per_env(ours_env("state"))

@@ -37,10 +37,7 @@ scheme monotone; values within about a capture radius of the edge of the grid ar
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -50,6 +47,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
+from pursuit_env.game import cache
 from pursuit_env.params import GameParams
 
 _SCHEME_VERSION = 2
@@ -133,9 +131,8 @@ def evader_controls(params: GameParams, n_evader: int = 64) -> tuple[np.ndarray,
 
 
 def cache_dir() -> Path:
-    """The solution cache: $PURSUIT_ENV_CACHE if set, else ~/.cache/pursuit_env/."""
-    env = os.environ.get("PURSUIT_ENV_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "pursuit_env"
+    """The solution cache: $PURSUIT_ENV_CACHE if set, else ~/.cache/pursuit_env/ (`pursuit_env.game.cache`)."""
+    return cache.cache_dir()
 
 
 def _target_distances(xs: np.ndarray, ys: np.ndarray, l: float, h: float) -> np.ndarray:
@@ -432,7 +429,9 @@ def solve_hji(
         tol: stop when the residual max |T(V) - V| of the scheme is below tol (float32 floor ~ 4e-6).
         max_iterations: cap on Newton (policy-iteration) steps per grid level.
         coarsest: the coarsest grid spacing of the coarse-to-fine continuation.
-        use_cache: load/store the result as .npz in cache_dir(), keyed by a hash of all settings.
+        use_cache: load/store the result as .npz in cache_dir(), keyed by a hash of all settings (the scheme's
+            version among them); a file is validated on load (key, shapes, SHA-256, values finite and >= 0) and
+            rebuilt with a `CacheWarning` when it fails, and written atomically (`pursuit_env.game.cache`).
         verbose: print the residual per Newton step.
     """
     if not isinstance(params, GameParams):
@@ -471,21 +470,27 @@ def solve_hji(
         "max_iterations": max_iterations,
         "coarsest": float(coarsest),
     }
-    key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:20]
-    path = cache_dir() / f"hji_{key}.npz"
-    if use_cache and path.exists():
-        with np.load(path) as z:
-            return HJIGrid(
-                params=params,
-                xs=z["xs"],
-                ys=z["ys"],
-                values=z["values"],
-                domain=domain,
-                iterations=int(z["iterations"]),
-                residual=float(z["residual"]),
-                solve_time_s=float(z["solve_time_s"]),
-                settings=settings,
-            )
+    path = cache.cache_path("hji", settings)
+    n_nodes = n + 1 if domain == "quadrant" else 2 * n + 1
+    shapes = {"xs": (n_nodes,), "ys": (n_nodes,), "values": (n_nodes, n_nodes), "iterations": (),
+              "residual": (), "solve_time_s": ()}
+    data = cache.load(path, settings, shapes) if use_cache else None
+    if data is not None and not (np.all(np.isfinite(data["values"])) and np.all(data["values"] >= 0)):
+        warnings.warn(f"ignoring cache file {path}: negative or non-finite values; rebuilding", cache.CacheWarning,
+                      stacklevel=2)
+        data = None
+    if data is not None:
+        return HJIGrid(
+            params=params,
+            xs=data["xs"],
+            ys=data["ys"],
+            values=data["values"],
+            domain=domain,
+            iterations=int(data["iterations"]),
+            residual=float(data["residual"]),
+            solve_time_s=float(data["solve_time_s"]),
+            settings=settings,
+        )
 
     t0 = time.perf_counter()
     levels = [n]  # coarse-to-fine: grids 2^k times coarser, each the initial guess of the next
@@ -514,10 +519,7 @@ def solve_hji(
         settings=settings,
     )
     if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
-        np.savez_compressed(
-            tmp, xs=xs, ys=ys, values=grid.values, iterations=iterations, residual=residual, solve_time_s=solve_time
-        )
-        os.replace(tmp, path)
+        arrays = {"xs": xs, "ys": ys, "values": grid.values, "iterations": np.float64(iterations),
+                  "residual": np.float64(residual), "solve_time_s": np.float64(solve_time)}
+        cache.save(path, arrays, settings, strict=False)
     return grid

@@ -146,3 +146,57 @@ def test_fine_grid_reference_values() -> None:
     assert float(fine.interpolate(0.0, 2.0)) == pytest.approx(2.0, abs=0.1)
     # Sec. 6.1: capture in 3.71 s from (1.08, 0) under optimal play; O(sqrt(h)) grid error.
     assert float(fine.interpolate(1.08, 0.0)) == pytest.approx(3.71, abs=0.2)
+
+
+# --- the solution cache is untrusted input (pursuit_env.game.cache) ---------------------------------------------
+
+
+def _rewrite(path, change, recompute_checksum):
+    from pursuit_env.game import cache
+
+    with np.load(path) as z:
+        data = {k: z[k] for k in z.files}
+    change(data)
+    if recompute_checksum:
+        data["__sha256__"] = np.array(cache.array_digest({k: v for k, v in data.items() if not k.startswith("__")}))
+    with open(path, "wb") as f:
+        np.savez(f, **data)
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "recompute"),
+    [
+        (lambda p: _rewrite(p, lambda d: d.__setitem__("values", d["values"] * 0.9), False), False),
+        (lambda p: _rewrite(p, lambda d: d.__setitem__("values", -d["values"]), True), True),
+        (lambda p: p.write_bytes(p.read_bytes()[:1000]), False),
+    ],
+    ids=["edited", "negative-values-rechecksummed", "truncated"],
+)
+def test_a_bad_cache_file_is_rebuilt_never_used(tmp_path, monkeypatch, corrupt, recompute) -> None:
+    from pursuit_env.game.cache import CacheWarning
+
+    monkeypatch.setenv("PURSUIT_ENV_CACHE", str(tmp_path))
+    first = solve_hji(PARAMS, extent=2.0, resolution=0.2)
+    (path,) = tmp_path.glob("hji_*.npz")
+    corrupt(path)
+    with pytest.warns(CacheWarning):
+        again = solve_hji(PARAMS, extent=2.0, resolution=0.2)
+    assert np.array_equal(again.values, first.values)
+    assert again.solve_time_s != first.solve_time_s  # solved again, not loaded
+    third = solve_hji(PARAMS, extent=2.0, resolution=0.2)  # the rewritten file is valid
+    assert third.solve_time_s == again.solve_time_s
+
+
+def test_a_cache_file_of_another_scheme_version_is_ignored(tmp_path, monkeypatch) -> None:
+    import warnings
+
+    from pursuit_env.game import hji
+
+    monkeypatch.setenv("PURSUIT_ENV_CACHE", str(tmp_path))
+    first = solve_hji(PARAMS, extent=2.0, resolution=0.2)
+    monkeypatch.setattr(hji, "_SCHEME_VERSION", hji._SCHEME_VERSION + 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        other = solve_hji(PARAMS, extent=2.0, resolution=0.2)
+    assert other.solve_time_s != first.solve_time_s
+    assert len(list(tmp_path.glob("hji_*.npz"))) == 2

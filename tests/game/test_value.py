@@ -158,3 +158,124 @@ def test_rotation_phase_table_matches_the_exact_search():
 @given(st.floats(-P.S, P.S), st.sampled_from([1.0, -1.0]))
 def test_zero_on_the_usable_part_property(s, side):
     assert game_value(P.l * np.sin(s), side * P.l * np.cos(s)) == pytest.approx(0.0, abs=1e-12)
+
+
+# --- the domain of the closed form, far-field accuracy and the bounds (issue: fast evaders, far states) --------
+
+from scipy import integrate  # noqa: E402
+
+from pursuit_env.game.value import (  # noqa: E402
+    ValueDomainError,
+    rotation_phase_value,
+)
+
+FAST_EVADER = GameParams(v_evader=0.85)
+
+
+def test_fast_evader_parameters_are_refused_naming_the_condition():
+    # Ve/Vp = 0.85 with b = l: rho_v^2 (1 + rho_v^2 rho_d^2) = 1.24 >= 1. The old code printed -5.12 s at (0, 1.5).
+    assert not FAST_EVADER.closed_form_value
+    for call in (
+        lambda: game_value(0.0, 1.5, FAST_EVADER),
+        lambda: game_value(0.0, 1.5, FAST_EVADER, method="fast"),
+        lambda: universal_surface_value(np.array(2.0), FAST_EVADER),
+        lambda: optimal_evader_direction(np.array([[0.0, 1.5]]), FAST_EVADER),
+        lambda: rotation_phase_value(np.array([[1.0, 1.0]]), FAST_EVADER),
+    ):
+        with pytest.raises(ValueDomainError, match=r"rho_v\^2 \(1 \+ rho_v\^2 rho_d\^2\) < 1") as err:
+            call()
+        assert "closed_form_value" in str(err.value) and "0.85" in str(err.value)
+    assert issubclass(ValueDomainError, ValueError)
+
+
+def test_the_domain_edge_with_b_equal_l():
+    # With b = l the condition is rho^2 + rho^4 < 1: rho < sqrt((sqrt(5) - 1)/2) = 0.78615...
+    edge = np.sqrt((np.sqrt(5) - 1) / 2)
+    inside, outside = GameParams(v_evader=edge - 1e-4), GameParams(v_evader=edge + 1e-4)
+    assert inside.closed_form_value and not outside.closed_form_value
+    q = np.array([[0.0, 1.2], [0.0, 1.5], [0.0, 3.0], [1.08, 0.0], [2.0, 2.0]])
+    v = game_value(q[:, 0], q[:, 1], inside)
+    assert np.all(np.isfinite(v)) and np.all(v > 0)
+    with pytest.raises(ValueDomainError):
+        game_value(q[:, 0], q[:, 1], outside)
+
+
+@pytest.mark.parametrize(
+    "params", [P, GameParams(1.0, 0.3, 0.5, 1.0), GameParams(1.0, 0.5, 0.01, 0.01), GameParams(1.0, 0.78, 1.0, 1.0)]
+)
+def test_universal_surface_closed_form_matches_adaptive_quadrature_at_any_distance(params):
+    # The issue: a fixed 48-point rule was 0.43 % off at r = 1,000 l and 99 % at 1e6 l. The reference
+    # integrates dV/dy = 1/(Vp - Ve sqrt(1 + b^2/y^2)) adaptively in log y, piece by piece.
+    vp, ve, b, l, yc = params.v_pursuer, params.v_evader, params.b, params.l, params.y_c
+
+    def integrand(t):  # y = yc e^t, dy = y dt
+        y = yc * np.exp(t)
+        return y / (vp - ve * np.sqrt(1 + (b / y) ** 2))
+
+    for factor in (1.001, 1.5, 10.0, 1e3, 1e6, 1e12):
+        y = yc * factor
+        edges = np.linspace(0.0, np.log(factor), 8)
+        ref = l / ve + sum(integrate.quad(integrand, a, c, epsabs=0, epsrel=1e-13, limit=200)[0]
+                           for a, c in zip(edges[:-1], edges[1:], strict=True))
+        assert float(universal_surface_value(np.array(y), params)) == pytest.approx(ref, rel=1e-11)
+
+
+def test_far_value_is_not_below_the_trivial_bound():
+    # The issue: game_value(0, 1e6) was 18,708 s, below (r - l)/(Vp + Ve) = 666,666 s.
+    v = float(game_value(0.0, 1e6))
+    assert v >= (1e6 - 1) / (P.v_pursuer + P.v_evader)
+    assert v >= (1e6 - 1) / (P.v_pursuer - P.v_evader)  # the evader runs straight away from the DDR
+
+
+@pytest.mark.parametrize("k", [0.01, 100.0])
+def test_the_value_scales_with_the_robot(k):
+    # Lengths times k, speeds fixed: every time scales by k (the exact search marches in units of b/Vp).
+    scaled = GameParams(P.v_pursuer, P.v_evader, k * P.b, k * P.l)
+    q = np.random.default_rng(8).uniform(-5, 5, (60, 2))
+    assert np.allclose(game_value(k * q[:, 0], k * q[:, 1], scaled, method="exact"),
+                       k * game_value(q[:, 0], q[:, 1], P, method="exact"), rtol=1e-9, atol=1e-12)
+
+
+def params_in_domain():
+    """GameParams with closed_form_value: Vp, Ve/Vp, l, b/l drawn, rejected outside the domain."""
+    return st.builds(
+        lambda vp, rho, l, rd: GameParams(vp, rho * vp, rd * l, l),
+        st.floats(0.2, 5.0), st.floats(0.05, 0.78), st.floats(0.05, 5.0), st.floats(0.05, 1.0),
+    ).filter(lambda p: p.closed_form_value)
+
+
+@settings(max_examples=30, deadline=None)
+@given(params_in_domain(), st.floats(1.0, 1e6), st.floats(-np.pi, np.pi))
+def test_value_bounds_property(params, r_over_l, phi):
+    # Whatever the pursuer does, an evader running straight away from it survives (r - l)/(Vp - Ve); the weaker
+    # trivial bound (r - l)/(Vp + Ve) follows.
+    r = r_over_l * params.l
+    v = float(game_value(r * np.sin(phi), r * np.cos(phi), params, method="exact"))
+    assert v >= (r - params.l) / (params.v_pursuer + params.v_evader)
+    assert v >= (r - params.l) / (params.v_pursuer - params.v_evader) * (1 - 1e-12) - 1e-12 * params.l
+
+
+@settings(max_examples=20, deadline=None)
+@given(params_in_domain(), st.floats(3.0, 12.0), st.floats(0.0, np.pi / 2))
+def test_far_from_the_pursuer_the_value_grows_at_one_over_vp_minus_ve(params, log_r, phi):
+    # V = r/(Vp - Ve) + W(phi) + O(1/r) far away: the slope along a ray tends to 1/(Vp - Ve).
+    r = 10.0**log_r * max(params.l, params.y_c)
+    d = np.array([np.sin(phi), np.cos(phi)])
+    v0, v1 = (float(game_value(*(s * d), params, method="exact")) for s in (r, 1.01 * r))
+    slope = (v1 - v0) / (0.01 * r)
+    assert slope == pytest.approx(1 / (params.v_pursuer - params.v_evader), rel=1e-5)
+
+
+def test_far_field_relative_accuracy_of_the_exact_path():
+    # W = V - r/(Vp - Ve) converges far away, so at r = 1e12 l the value is known to |W(1e6) - W(1e12)| ~ 1e-6 s,
+    # i.e. to ~1e-18 relative; the exact path must agree with r/(Vp - Ve) + W(1e6 l) to 1e-6 relative and better.
+    for phi in (0.0, 0.3, 1.0, np.pi / 2):
+        d = np.array([np.sin(phi), np.cos(phi)])
+        w = [float(game_value(*(r * d), method="exact")) - r / (P.v_pursuer - P.v_evader) for r in (1e6, 1e9, 1e12)]
+        assert abs(w[0] - w[1]) < 1e-5 and abs(w[1] - w[2]) < 1e-3  # rounding of V ~ 2e12 is ~4e-4 s
+        assert abs(w[0]) < 10
+
+
+def test_methods_are_validated():
+    with pytest.raises(ValueError, match="method"):
+        game_value(1.0, 1.0, method="table")
