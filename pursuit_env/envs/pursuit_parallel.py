@@ -60,7 +60,9 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
     ## Rewards
     Zero-sum and time-based: the evader gets the time survived in the step (dt; the exact time until
     capture on the capturing step; the remainder on the last step before max_time), the pursuer its
-    negative. With `shaping` = w > 0 both also get the potential-based term +-w (r' - r)/Vp (evader +).
+    negative. With `shaping` = w > 0 both also get the potential-based term +-w (r' - r)/Vp (evader +); with
+    `shaping="value"` the term is +-(V(s') - V(s)), V the game value, so the pursuer's reward per step is
+    -dt + V(s) - V(s'): zero along optimal play (`pursuit_env.envs.shaping`).
 
     ## Starting State
     The pursuer at the world origin facing +y, so world and reduced coordinates agree at t = 0. The evader at
@@ -117,7 +119,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
         pattern: MarkerPattern | None = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
         max_cycles: int | None = None,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         render_partition: bool = True,
     ) -> None:
         check_render_mode(render_mode)
@@ -194,8 +196,8 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
             raise ValueError(f"actions must hold exactly {self.agents}; missing {missing}, unknown {extra}")
         u = validate_wheel_speeds(actions[sp.PURSUER], world.params, sp.PURSUER)
         v = sp.evader_action_to_velocity(actions[sp.EVADER], world.params, sp.EVADER)
-        r_before = world.distance() if world.shaping else 0.0
-        reward = world.evader_reward(world.step(u, v), r_before)
+        before = world.shaping_term()
+        reward = world.evader_reward(world.step(u, v), before)
         obs = {sp.PURSUER: world.pursuer_observation(), sp.EVADER: world.evader_vector()}
         rewards = {sp.PURSUER: -reward, sp.EVADER: reward}
         term, trunc = world.captured, world.truncated

@@ -112,7 +112,8 @@ class EvaderEnv(_SingleAgentEnv):
 
     ## Rewards
     dt per step survived (on the capturing step the exact time until capture), plus the optional
-    potential-based shaping `shaping * (r' - r)/Vp` (off by default). The return is the survival time.
+    potential-based shaping `shaping * (r' - r)/Vp`, or with `shaping="value"` V(s') - V(s) (V the game value;
+    `pursuit_env.envs.shaping`); off by default. The unshaped return is the survival time.
 
     ## Starting State, Episode End, Info, Determinism
     As `PursuitEvasionEnv`: random start with 1.05 l <= r <= start_radius_max (or `start`, or
@@ -141,7 +142,7 @@ class EvaderEnv(_SingleAgentEnv):
         max_time: float = 20.0,
         start: Any = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
@@ -187,8 +188,8 @@ class EvaderEnv(_SingleAgentEnv):
         else:
             pursuer_obs = world.pursuer_observation()
         u = validate_wheel_speeds(self.pursuer.act(pursuer_obs), world.params, "pursuer policy")
-        r_before = world.distance() if world.shaping else 0.0
-        reward = world.evader_reward(world.step(u, v), r_before)
+        before = world.shaping_term()
+        reward = world.evader_reward(world.step(u, v), before)
         if self.render_mode == "human":
             self.render()
         return world.evader_vector(), reward, world.captured, world.truncated, world.info()
@@ -214,7 +215,8 @@ class PursuerEnv(_SingleAgentEnv):
 
     ## Rewards
     -dt per step until capture (on the capturing step minus the exact time until capture), minus the
-    optional shaping `shaping * (r' - r)/Vp`. The return is minus the capture time.
+    optional shaping (`shaping * (r' - r)/Vp`, or with `shaping="value"` the pursuer's reward is -dt + V(s) - V(s'),
+    zero along optimal play). The unshaped return is minus the capture time.
 
     ## Starting State, Episode End, Info, Determinism
     As `EvaderEnv`.
@@ -241,7 +243,7 @@ class PursuerEnv(_SingleAgentEnv):
         max_time: float = 20.0,
         start: Any = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         render_mode: str | None = None,
         render_partition: bool = True,
     ) -> None:
@@ -276,8 +278,8 @@ class PursuerEnv(_SingleAgentEnv):
         world.check_can_step()
         u = validate_wheel_speeds(action, world.params, sp.PURSUER)
         v = validate_evader_velocity(self.evader.act(world.evader_policy_observation()), world.params, "evader policy")
-        r_before = world.distance() if world.shaping else 0.0
-        reward = -world.evader_reward(world.step(u, v), r_before)
+        before = world.shaping_term()
+        reward = -world.evader_reward(world.step(u, v), before)
         obs = world.pursuer_observation()
         if self.render_mode == "human":
             self.render()

@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game import partition
 from pursuit_env.game.engine import BatchGame, parse_start, real_array
 from pursuit_env.params import GameParams
@@ -102,7 +103,7 @@ class _GameVectorEnv(VectorEnv):
         max_time: float,
         start: Any,
         start_radius_max: float,
-        shaping: float,
+        shaping: float | str,
         render_mode: str | None,
     ) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
@@ -112,15 +113,13 @@ class _GameVectorEnv(VectorEnv):
         params = params if params is not None else GameParams()
         if not isinstance(params, GameParams):
             raise ValueError(f"params must be a GameParams, got {params!r}")
-        if not (math.isfinite(shaping) and shaping >= 0):
-            raise ValueError(f"shaping must be a non-negative finite weight, got {shaping!r}")
         self.opponent = batch_opponent(opponent, sp.opponent_role(self.learner))
         self.num_envs = int(num_envs)
         self.games = BatchGame(self.num_envs, params, dt, max_time)
         self.params = params
         self.dt = self.games.dt
         self.max_time = self.games.max_time
-        self.shaping = float(shaping)
+        self.shaping = Shaping.of(shaping, params)
         self.render_mode = None
         self.start = None if start is None else parse_start(start, self.params)
         self.start_radius_min = sp.START_RADIUS_FACTOR * self.params.l
@@ -240,10 +239,10 @@ class _GameVectorEnv(VectorEnv):
         games = self.games
         resetting = self._autoreset
         u, v_red = self._controls(a)
-        r_before = np.hypot(games.q[:, 0], games.q[:, 1]) if self.shaping else None
+        before = self.shaping.state_terms(games.q, self.params) if self.shaping.active else None
         reward, captured, truncated = games.advance(u, v_red, ~resetting)
-        if self.shaping:
-            reward = reward + self.shaping * (np.hypot(games.q[:, 0], games.q[:, 1]) - r_before) / self.params.v_pursuer
+        if self.shaping.active:
+            reward = reward + self.shaping.bonus(before, self.shaping.state_terms(games.q, self.params), self.params)
         capture_time = np.where(captured, games.t, np.inf)
         if np.any(resetting):
             idx = np.flatnonzero(resetting)
@@ -316,7 +315,7 @@ class EvaderVectorEnv(_GameVectorEnv):
         max_time: float = 20.0,
         start: Any = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         render_mode: str | None = None,
     ) -> None:
         super().__init__(
@@ -377,7 +376,7 @@ class PursuerVectorEnv(_GameVectorEnv):
         max_time: float = 20.0,
         start: Any = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         render_mode: str | None = None,
     ) -> None:
         if pursuer_obs != "state":

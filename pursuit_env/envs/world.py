@@ -17,6 +17,7 @@ from gymnasium.error import ResetNeeded
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, make_camera
 from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game import partition
 from pursuit_env.game.engine import Game, check_evader_body, check_time_step, evader_observation, parse_start
 from pursuit_env.params import GameParams
@@ -53,7 +54,7 @@ class PursuitWorld(Game):
         start: Any = None,
         start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX,
         max_cycles: int | None = None,
-        shaping: float = 0.0,
+        shaping: float | str = 0.0,
         keep_trails: bool = False,
     ) -> None:
         params = params if params is not None else GameParams()
@@ -67,8 +68,6 @@ class PursuitWorld(Game):
             raise ValueError(f"noise must be an ImageNoise or None, got {noise!r}")
         if max_cycles is not None and (isinstance(max_cycles, bool) or int(max_cycles) != max_cycles or max_cycles < 1):
             raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
-        if not (math.isfinite(shaping) and shaping >= 0):
-            raise ValueError(f"shaping must be a non-negative finite weight, got {shaping!r}")
         r_min = sp.START_RADIUS_FACTOR * params.l
         if not (math.isfinite(start_radius_max) and start_radius_max > r_min):
             raise ValueError(
@@ -85,7 +84,7 @@ class PursuitWorld(Game):
         self.start_radius_max = float(start_radius_max)
         if self.start is not None:
             self.start_radius_max = max(self.start_radius_max, float(np.hypot(*self.start)))
-        self.shaping = float(shaping)
+        self.shaping = Shaping.of(shaping, self.params)
         self.detector = MarkerDetector.from_pattern(self.pattern)
         self.keep_trails = keep_trails
         self.rng: np.random.Generator | None = None
@@ -155,11 +154,16 @@ class PursuitWorld(Game):
             self.trail_evader.append(self.evader)
         return step
 
-    def evader_reward(self, step: float, r_before: float) -> float:
+    def shaping_term(self) -> float:
+        """The current state's term of the shaping potential (0 without shaping)."""
+        return self.shaping.state_term(self.q[0], self.q[1], self.params) if self.shaping.active else 0.0
+
+    def evader_reward(self, step: float, before: float) -> float:
         """The evader's reward for a step that took ``step`` s: the time survived plus the optional
-        potential-based distance shaping ``shaping * (r' - r)/Vp`` (the pursuer gets its negative)."""
-        if self.shaping:
-            step += self.shaping * (self.distance() - r_before) / self.params.v_pursuer
+        potential-based shaping Phi(s') - Phi(s) (`envs.shaping`; the pursuer gets its negative);
+        ``before`` is `shaping_term` of the state before the step."""
+        if self.shaping.active:
+            step += self.shaping.bonus(before, self.shaping_term(), self.params)
         return step
 
     # -- observations

@@ -22,6 +22,11 @@ from pursuit_env.params import GameParams
 # --- command line ----------------------------------------------------------------------------------------------
 
 
+def shaping_option(text: str) -> float | str:
+    """--shaping: "value", or a non-negative weight of the distance shaping."""
+    return "value" if text == "value" else non_negative_float(text)
+
+
 TRAINING_OUTPUTS = ["model.zip", "model.json", "model.npz", "checkpoints", "tb"]
 """What a training run writes into --out (a second run into the same folder needs --overwrite)."""
 
@@ -44,7 +49,10 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
         "--start-pool", type=non_negative_int, default=None, help="K fixed training starts (0: continuous annulus)"
     )
     p.add_argument(
-        "--shaping", type=non_negative_float, default=1.0, help="distance-shaping weight of the training reward"
+        "--shaping",
+        type=shaping_option,
+        default=1.0,
+        help="reward shaping: a distance-shaping weight, or 'value' (potential = the game value)",
     )
     p.add_argument("--gamma", type=positive_float, default=0.99, help="discount factor, in (0, 1]")
     p.add_argument("--learning-rate", type=positive_float, default=3e-4, help="the optimizer's learning rate")

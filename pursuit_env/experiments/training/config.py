@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.shaping import Shaping
 from pursuit_env.params import GameParams
 
 ALGOS = ("ppo", "sac", "td3", "a2c")
@@ -36,7 +37,7 @@ class TrainConfig:
     max_time: float = 20.0
     start_radius_max: float = sp.DEFAULT_START_RADIUS_MAX
     start_pool: int = 0
-    shaping: float = 1.0
+    shaping: float | str = 1.0  # a distance-shaping weight, or "value" (envs.shaping)
     gamma: float = 0.99
     learning_rate: float = 3e-4
     net_arch: tuple[int, ...] = (64, 64)
@@ -74,8 +75,7 @@ class TrainConfig:
             raise ValueError(f"eval_dt must be positive and finite, got {self.eval_dt!r}")
         if not (0 < self.gamma <= 1):
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
-        if not (math.isfinite(self.shaping) and self.shaping >= 0):
-            raise ValueError(f"shaping must be a non-negative finite weight, got {self.shaping!r}")
+        Shaping.of(self.shaping, self.params)  # a non-negative weight or "value" (raises otherwise)
         if not self.start_radius_max > sp.START_RADIUS_FACTOR * self.params.l:
             raise ValueError(f"start_radius_max must exceed 1.05 l, got {self.start_radius_max!r}")
 
