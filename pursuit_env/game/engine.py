@@ -6,7 +6,7 @@ arrays (`zoh_step_batch`), the engine of the native vector env; the two are test
 
 One step, the same in both: the DDR moves on its exact arc at constant (nu, omega) (Eq. 3), the evader on a
 straight segment at its reduced-frame velocity rotated into the world at the start of the step; if the
-distance reaches l during the step, the step stops at the exact crossing (`kinematics.first_capture_time`);
+distance reaches l during the step, the step stops at the exact crossing (`kinematics.capture_time_floats`);
 the evader's body heading then follows its mode; the time limit truncates.
 """
 
@@ -91,9 +91,7 @@ def parse_start(start: Any, params: GameParams) -> np.ndarray:
     return s
 
 
-def evader_observation(
-    pose: np.ndarray, evader: np.ndarray, t: float, last_u: np.ndarray, dt: float
-) -> dict[str, Any]:
+def evader_observation(pose: np.ndarray, evader: np.ndarray, t: float, last_u: np.ndarray, dt: float) -> dict[str, Any]:
     """The dict every evader policy receives (docs/conventions.md)."""
     return {
         "reduced_state": kin.world_to_reduced(pose, evader),
@@ -136,7 +134,7 @@ def zoh_step(
 ) -> tuple[tuple[float, float, float], tuple[float, float], tuple[float, float], float, bool]:
     """One zero-order-hold step on plain floats: (pose', evader', v_world, time taken, captured).
 
-    `kinematics.first_capture_time` runs only when the triangle inequality d(t) >= d0 - (|nu| + |v|) t allows
+    `kinematics.capture_time_floats` runs only when the triangle inequality d(t) >= d0 - (|nu| + |v|) t allows
     a capture. Inputs must be validated (|u_i| <= Vp, |v| <= Ve).
     """
     xp, yp, th = pose
@@ -151,9 +149,7 @@ def zoh_step(
     captured = False
     d0 = math.hypot(xe - xp, ye - yp)
     if d0 - (abs(nu) + math.hypot(vx, vy)) * step <= params.l * (1.0 + CAPTURE_MARGIN):
-        tc = float(
-            kin.first_capture_time(np.array(pose), nu, omega, np.array(evader), np.array([vx, vy]), step, params.l)
-        )
+        tc = kin.capture_time_floats(xp, yp, th, nu, omega, xe, ye, vx, vy, step, params.l)
         if math.isfinite(tc):
             step = tc
             captured = True
@@ -272,10 +268,22 @@ def _capture_times(
     captured = np.zeros(len(pose), dtype=bool)
     g = np.flatnonzero(near)
     if g.size:
-        tc = kin.first_capture_time(pose[g], nu[g], omega[g], evader[g], v_world[g], duration[g], l)
-        hit = np.isfinite(tc)
-        step[g[hit]] = tc[hit]
-        captured[g[hit]] = True
+        # A few games a step: the float solver of `zoh_step`, game by game (cheaper than numpy's calls).
+        rows = zip(
+            g.tolist(),
+            pose[g].tolist(),
+            nu[g].tolist(),
+            omega[g].tolist(),
+            evader[g].tolist(),
+            v_world[g].tolist(),
+            duration[g].tolist(),
+            strict=True,
+        )
+        for i, (xp, yp, th), n, w, (xe, ye), (vx, vy), d in rows:
+            tc = kin.capture_time_floats(xp, yp, th, n, w, xe, ye, vx, vy, d, l)
+            if tc == tc:  # not NaN
+                step[i] = tc
+                captured[i] = True
     return step, captured
 
 

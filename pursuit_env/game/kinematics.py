@@ -122,6 +122,84 @@ def ddr_pose_after_floats(
     return xp + chord * math.cos(mid), yp + chord * math.sin(mid), theta + 2.0 * half
 
 
+def capture_time_floats(
+    xp: float,
+    yp: float,
+    theta: float,
+    nu: float,
+    omega: float,
+    xe: float,
+    ye: float,
+    vx: float,
+    vy: float,
+    dt: float,
+    l: float,
+    samples: int = 16,
+    iterations: int = 40,
+) -> float:
+    """`first_capture_time` for one game on plain floats (the engines' per-step path); NaN if no capture.
+
+    The same method: the first of ``samples`` grid intervals where f(t) = |e(t) - p(t)|^2 - l^2 changes sign,
+    then a safeguarded Newton iteration in it. Two shortcuts that change no result: the grid is scanned from
+    the start and stops at the first sample inside; and when the step ends outside, it is not scanned at all
+    unless the distance comes within ``dip`` of l at either end, ``dip`` bounding how far below its chord the
+    distance can sag within one step (|d''| <= |v_rel|^2 / d + |nu omega|, so sag <= |d''|max dt^2 / 8).
+    """
+    ex, ey = xe - xp, ye - yp  # the evader relative to the pursuer's start (round-off ~ ulp(l))
+    l2 = l * l
+
+    def residual(t: float) -> tuple[float, float, float]:
+        half = 0.5 * omega * t
+        y = math.pi * (half / math.pi)  # np.sinc's rounding
+        chord = nu * t * (math.sin(y) / y if y != 0.0 else 1.0)
+        mid = theta + half
+        return ex + vx * t - chord * math.cos(mid), ey + vy * t - chord * math.sin(mid), half
+
+    if ex * ex + ey * ey - l2 < 0.0:
+        return 0.0  # already inside
+    rx, ry, _ = residual(dt)
+    f_end = rx * rx + ry * ry - l2
+    if f_end >= 0.0:
+        speed = math.hypot(vx, vy) + abs(nu)
+        sag = (2.0 * speed * speed / l + abs(nu * omega)) * dt * dt / 8.0
+        if min(math.hypot(ex, ey), math.sqrt(f_end + l2)) - l > sag:
+            return math.nan
+    step = dt / samples
+    f_lo, t_lo = ex * ex + ey * ey - l2, 0.0
+    for k in range(1, samples + 1):
+        t_hi = k * step if k < samples else dt  # np.linspace(0, dt, samples + 1)
+        if k == samples:
+            f_hi = f_end
+        else:
+            rx, ry, _ = residual(t_hi)
+            f_hi = rx * rx + ry * ry - l2
+        if f_hi < 0.0:
+            break
+        f_lo, t_lo = f_hi, t_hi
+    else:
+        return math.nan
+    lo, hi = t_lo, t_hi
+    t = lo + f_lo / (f_lo - f_hi) * (hi - lo)  # the secant in the bracket
+    tol = 1e-12 * dt  # quadratic convergence: one step below this is at the round-off
+    for _ in range(iterations):
+        rx, ry, half = residual(t)
+        f = rx * rx + ry * ry - l2
+        if f < 0.0:
+            hi = t
+        else:
+            lo = t
+        heading = theta + 2.0 * half
+        slope = 2.0 * (rx * (vx - nu * math.cos(heading)) + ry * (vy - nu * math.sin(heading)))
+        t_new = t - f / slope if slope != 0.0 else math.nan
+        if not lo <= t_new <= hi:  # outside the bracket (or no slope): a bisection step
+            t_new = 0.5 * (lo + hi)
+        done = abs(t_new - t) <= tol
+        t = t_new
+        if done:
+            break
+    return t
+
+
 def evader_position_after(evader_position: ArrayLike, velocity_world: ArrayLike, t: ArrayLike) -> np.ndarray:
     """Exact evader position after time t at a constant world velocity (a straight segment)."""
     e = np.asarray(evader_position, dtype=float)
@@ -177,7 +255,7 @@ def first_capture_time(
     rx, ry, _ = residual(ts, (slice(None), None))
     f_grid = rx * rx + ry * ry - l2
     below = f_grid < 0.0
-    already = below[:, 0]
+    already = below[:, 0].copy()  # (below[:, 0] is cleared next)
     below[:, 0] = False
     hit = below.any(axis=1) & ~already
     out = np.where(already, 0.0, np.nan)

@@ -116,6 +116,8 @@ def simulate(
     poses_a, evs_a = np.array(poses), np.array(evs)
     reduced = kin.world_to_reduced(poses_a, evs_a)
     region = partition.classify(reduced, params)
+    if game.captured:
+        region[-1] = partition.REGION_CAPTURED  # the crossing d = l; round-off may leave r a hair above l
     extras: dict[str, Any] = {}
     record = getattr(pursuer, "episode_record", None)
     if callable(record):

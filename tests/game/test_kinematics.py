@@ -102,3 +102,39 @@ def test_capture_time_is_the_exact_crossing_not_a_multiple_of_dt():
 def test_float_pose_step_is_the_vectorized_one(xp, yp, th, nu, omega, t):
     ref = kin.ddr_pose_after(np.array([xp, yp, th]), nu, omega, t)
     assert np.array_equal(np.array(kin.ddr_pose_after_floats(xp, yp, th, nu, omega, t)), ref)
+
+
+def test_the_float_capture_solver_is_the_vectorized_one() -> None:
+    """capture_time_floats (the engines' path) finds the crossings first_capture_time finds, to round-off."""
+    rng = np.random.default_rng(4)
+    n = 3000
+    pose = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-10, 10, n)])
+    r, a = rng.uniform(0.999, 1.03, n), rng.uniform(-np.pi, np.pi, n)
+    e = pose[:, :2] + np.column_stack([r * np.cos(a), r * np.sin(a)])
+    u = rng.uniform(-1, 1, (n, 2))
+    u[::5, 1] = u[::5, 0]
+    u[1::5] = [-1.0, 1.0]
+    nu, om = 0.5 * (u[:, 0] + u[:, 1]), (u[:, 1] - u[:, 0]) / 2
+    v = 0.5 * rng.uniform(-1, 1, (n, 2))
+    dt = np.where(rng.random(n) < 0.2, rng.uniform(0.001, 0.01, n), 0.01)
+    ref = kin.first_capture_time(pose, nu, om, e, v, dt, 1.0)
+    got = np.array(
+        [kin.capture_time_floats(*pose[i], nu[i], om[i], *e[i], *v[i], dt[i], 1.0) for i in range(n)]
+    )
+    hit = np.isfinite(ref)
+    assert 100 < hit.sum() < n and np.array_equal(np.isfinite(got), hit)
+    np.testing.assert_allclose(got[hit], ref[hit], rtol=0, atol=5e-15)
+    assert np.all(got[r < 1.0] == 0.0)  # already inside
+
+
+def test_a_dip_below_l_inside_one_step_is_caught_by_both_solvers() -> None:
+    """The evader crosses in front of a pursuer rotating in place: the distance dips below l mid-step and is
+    above l at both ends; the float solver's shortcut must not skip it."""
+    pose = np.array([0.0, 0.0, np.pi / 2])
+    e0, ve = np.array([-0.02, 0.99999]), np.array([4.0, 0.0])  # a fast pass 1e-5 inside l at its closest
+    t_ref = kin.first_capture_time(pose, 0.0, 0.0, e0, ve, 0.01, 1.0)
+    t = kin.capture_time_floats(*pose, 0.0, 0.0, *e0, *ve, 0.01, 1.0)
+    end = np.hypot(*(e0 + ve * 0.01))
+    assert end > 1.0 and np.hypot(*e0) > 1.0  # outside at both ends
+    assert np.isfinite(t_ref) and t == pytest.approx(float(t_ref), abs=1e-15)
+    assert np.hypot(*(e0 + ve * t)) == pytest.approx(1.0, abs=1e-12)
