@@ -41,7 +41,7 @@ class OpenLoopPursuer(PolicyBase):
     def act(self, observation: np.ndarray) -> np.ndarray:
         if self._plan is None:
             from policies.evaders import OptimalEvader
-            from pursuit_env.game.simulate import simulate
+            from pursuit_env.envs.simulate import simulate
 
             start = np.asarray(observation, dtype=float)
             seed = int(self.rng.integers(2**63))

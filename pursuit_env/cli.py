@@ -107,7 +107,7 @@ def _params(args: argparse.Namespace) -> GameParams:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from pursuit_env.experiments.arguments import HelpFormatter, command_parser, positive_float
+    from pursuit_env.experiments.arguments import HelpFormatter, command_parser, non_negative_float, positive_float
 
     parser = command_parser("pursuit-env", __doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -127,6 +127,22 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--dt", type=positive_float, default=0.01, help="time step (s)")
     play.add_argument("--max-time", type=positive_float, default=20.0, help="time limit of the game (s)")
     play.add_argument("--seed", type=int, default=0, help="seed of the game's one random generator")
+    play.add_argument(
+        "--sensing", choices=("ideal", "paper", "realistic"), default="ideal", help="the world's sensing preset"
+    )
+    play.add_argument(
+        "--noise-px",
+        type=non_negative_float,
+        default=None,
+        help="image noise (px std on each marker centre) of the camera's frames (default: 0.5 with the ideal "
+        "sensing, the reference; the preset's own with the others)",
+    )
+    play.add_argument(
+        "--evader-body",
+        choices=("velocity", "fixed", "facing", "controlled"),
+        default="velocity",
+        help="how the evader's body (its markers) turns",
+    )
     play.add_argument("--json", action="store_true", help="print a JSON object")
     play.add_argument(
         "--trust-model",
@@ -168,13 +184,33 @@ def _group_main(group: str, argv: Sequence[str]) -> int:
 
 def _play(args: argparse.Namespace) -> int:
     from policies.registry import make_evader, make_pursuer
-    from pursuit_env.game.simulate import simulate
+    from pursuit_env.envs.simulate import simulate
     from pursuit_env.game.value import game_value
 
     params = _params(args)
     trust = args.trust_model
     pursuer, evader = make_pursuer(args.pursuer, trust_model=trust), make_evader(args.evader, trust_model=trust)
-    ep = simulate(pursuer, evader, args.start, params=params, dt=args.dt, max_time=args.max_time, seed=args.seed)
+    from dataclasses import replace
+
+    from pursuit_env.cameras import ImageNoise
+    from pursuit_env.sensing import Sensing
+
+    sensing = Sensing.preset(args.sensing)
+    if args.noise_px is None and args.sensing == "ideal":
+        args.noise_px = 0.5  # the visual pursuers' reference noise in the ideal world
+    if args.noise_px is not None:
+        sensing = replace(sensing, noise=ImageNoise(pixel_std=args.noise_px) if args.noise_px > 0 else None)
+    ep = simulate(
+        pursuer,
+        evader,
+        args.start,
+        params=params,
+        dt=args.dt,
+        max_time=args.max_time,
+        seed=args.seed,
+        sensing=sensing,
+        evader_body=args.evader_body,
+    )
     value = float(game_value(*args.start, params))
     out = {
         "pursuer": args.pursuer,

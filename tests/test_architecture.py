@@ -21,6 +21,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("game", ("pursuit_env.game",)),
     ("cameras", ("pursuit_env.cameras",)),
     ("vision", ("pursuit_env.vision",)),
+    ("sensing", ("pursuit_env.sensing",)),
     ("envs", ("pursuit_env.envs",)),
     ("policies", ("policies",)),
     (
@@ -38,7 +39,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
 ]
 """Layers, lowest first; a module may import its own layer and those below it, never one above."""
 
-CORE = ("params", "game", "cameras", "vision", "envs")
+CORE = ("params", "game", "cameras", "vision", "sensing", "envs")
 
 
 def layer_of(module: str) -> int | None:
@@ -129,11 +130,12 @@ def test_scripts_is_not_an_installed_package() -> None:
     "module",
     [
         "pursuit_env.params",
-        "pursuit_env.game.simulate",
+        "pursuit_env.envs.simulate",
         "pursuit_env.game.engine",
         "pursuit_env.cameras",
         "pursuit_env.vision.trifocal",
         "pursuit_env.vision.calibration",
+        "pursuit_env.sensing",
         "pursuit_env.envs.vector",
         "pursuit_env.envs.single_agent",
         "pursuit_env",

@@ -25,6 +25,7 @@ from policies.visual.tracking import (
     STATUS_DEGENERATE,
     STATUS_FAILED,
     STATUS_FEW_MARKERS,
+    STATUS_NO_FRAME,
     STATUS_OK,
     STATUS_REJECTED,
     TrackingMixin,
@@ -32,6 +33,7 @@ from policies.visual.tracking import (
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, PinholeCamera
 from pursuit_env.game.law import feedback_control
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import InitializationViews, VisualObservation
 from pursuit_env.vision.calibration import RefinedCalibration
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
 from pursuit_env.vision.trifocal import TrifocalEstimator
@@ -68,7 +70,9 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             ``bearing_std`` (``feedback_control``; 0 for Theorem 1 exactly on the estimate).
     """
 
-    observation_kind = "image"
+    observation_kind = "visual"
+    """It receives `pursuit_env.sensing.VisualObservation`s (the frame, the wheel encoders' reading, the paper's
+    point features); a bare image is accepted too (odometry then dead-reckons its own commands)."""
 
     def __init__(
         self,
@@ -141,23 +145,54 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         self.tracker = MarkerTracker(self.detector)
         self.filter = EvaderFilter(filter) if filter is not None else None
         self._aux_key: tuple | None = None
+        self.views: InitializationViews | None = None
+        self._initialized = False
 
     def __repr__(self) -> str:
         kind = "conventional" if self.conventional else "omnidirectional"
         return f"VisualPursuer(camera={kind!r}, estimator={self.estimator_name!r})"
 
     def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
+        """Start an episode. Algorithm 1's initialization runs when the world hands its views
+        (`receive_initialization`, right after this), or at the first frame with the pursuer's own sensor."""
         super().reset(params, rng, dt)
-        init_rng, self._law_rng = rng.spawn(2)
-        self.initialize(init_rng)
-        self._sigma_b = self.bearing_std
-        self._boundary_layer_rad = self.boundary_layer * self._sigma_b
+        self._init_rng, self._law_rng = rng.spawn(2)
+        self.views = None
+        self._initialized = False
         self.tracker.reset()
         if self.filter is not None:
             self.filter.reset()
         self.pose = (0.0, 0.0, math.pi / 2)  # odometry: the pursuer's own frame
         self._last_seen: tuple[float, float] | None = None  # odometry-frame position of the last estimate
         self._log: dict[str, list] = {k: [] for k in ("raw", "state", "status", "n_visible", "E", "u")}
+
+    def receive_initialization(self, views: InitializationViews) -> None:
+        """Algorithm 1, steps 1-5, with the world's camera: the auxiliary views I1, I2 (and the calibration views
+        when self-calibrating) taken from ``views``; unless self-calibrating, the pursuer is given its camera's
+        model (``views.camera``: the intrinsics of a calibrated robot, its radial distortion included)."""
+        if not self.self_calibrate:
+            if isinstance(views.camera, PinholeCamera) != self.conventional:
+                raise ValueError(
+                    f"VisualPursuer: its camera is {'conventional' if self.conventional else 'omnidirectional'}, "
+                    f"the world's is a {type(views.camera).__name__}"
+                )
+            self.camera = views.camera
+            if self.conventional:
+                self.intrinsics = (float(self.camera.fx), float(self.camera.u0))
+        self.views = views
+        self._initialize()
+
+    def initialize_standalone(self) -> None:
+        """Algorithm 1's initialization with the pursuer's own ``sensor`` (its camera, pattern and noise), for a
+        pursuer used without a world (a benchmark, a test); ``act`` does it itself when no views came."""
+        self.views = None
+        self._initialize()
+
+    def _initialize(self) -> None:
+        self.initialize(self._init_rng)
+        self._sigma_b = self.bearing_std
+        self._boundary_layer_rad = self.boundary_layer * self._sigma_b
+        self._initialized = True
 
     # --- the control loop (Algorithm 1, steps 6-9) ---------------------------------------------------
 
@@ -174,8 +209,19 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         w = self.params.b * self.params.omega_max  # wheel speed of a full-rate turn (= Vp)
         return side * w, -side * w
 
-    def act(self, observation: np.ndarray) -> np.ndarray:
-        image = observation
+    def act(self, observation: Any) -> np.ndarray:
+        if not self._initialized:
+            self._initialize()  # no views from a world: Algorithm 1 with the pursuer's own sensor
+        features = None
+        if isinstance(observation, VisualObservation):
+            image, features = observation.image, observation.features
+            if observation.odometry is not None:
+                self._advance(*observation.odometry)  # the last step's motion, as the encoders read it
+            measured_odometry = True
+        else:
+            image, measured_odometry = observation, False
+        if image is None:
+            return self._act_without_frame(measured_odometry)
         if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
             raise ValueError(
                 f"VisualPursuer.act needs a uint8 (H, W, 3) image, got {getattr(image, 'dtype', type(image))} "
@@ -186,7 +232,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 f"VisualPursuer.act: image is {image.shape[1]}x{image.shape[0]}, "
                 f"the camera is {self.camera.width}x{self.camera.height}"
             )
-        status, raw, E, pixels, visible, n_visible = self._measure(image)
+        status, raw, E, pixels, visible, n_visible = self._measure(image, features)
         nan2 = (math.nan, math.nan)
 
         vp = self.params.v_pursuer
@@ -220,8 +266,26 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         log["n_visible"].append(n_visible)
         log["E"].append(E)
         log["u"].append((u1, u2))
-        # odometry and the filter's prediction to the next frame, from the pursuer's own command
-        self._advance(u1, u2)
+        if not measured_odometry:  # odometry and the filter's prediction to the next frame, from the command
+            self._advance(u1, u2)
+        return np.array((u1, u2))
+
+    def _act_without_frame(self, measured_odometry: bool) -> np.ndarray:
+        """A dropped frame: Theorem 1 on the filter's prediction (drive straight if it has none)."""
+        vp = self.params.v_pursuer
+        q = self._predicted_state()
+        u1, u2 = self._law(q) if q is not None else (vp, vp)
+        u1, u2 = min(max(float(u1), -vp), vp), min(max(float(u2), -vp), vp)
+        nan2 = (math.nan, math.nan)
+        log = self._log
+        log["raw"].append(nan2)
+        log["state"].append(q if q is not None else nan2)
+        log["status"].append(STATUS_NO_FRAME)
+        log["n_visible"].append(0)
+        log["E"].append(math.nan)
+        log["u"].append((u1, u2))
+        if not measured_odometry:
+            self._advance(u1, u2)
         return np.array((u1, u2))
 
     def episode_record(self) -> dict[str, np.ndarray]:

@@ -26,6 +26,7 @@ from pursuit_env.cameras import (
     make_camera,
 )
 from pursuit_env.cameras.render import MAX_RADIUS_PX, MIN_RADIUS_PX, FrameBuffer
+from pursuit_env.sensing import InitializationViews
 from pursuit_env.vision.calibration import (
     CalibrationError,
     CalibrationResult,
@@ -86,6 +87,7 @@ class SensorMixin:
     aux_frames: int
     self_calibrate: bool
     calibration: RefinedCalibration | None
+    views: InitializationViews | None
 
     # --- 1D points -------------------------------------------------------------------------------
 
@@ -143,15 +145,32 @@ class SensorMixin:
 
     def averaged_pixels(self, pose: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Marker centroids (K, 2) seen from the pursuer ``pose`` of an evader at the origin facing +y, averaged
-        over ``aux_frames`` images (one if noise-free), NaN for markers seen in fewer than half of them."""
-        noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
-        frames = self.aux_frames if noisy else 1
+        over ``aux_frames`` images (one if noise-free), NaN for markers seen in fewer than half of them.
+
+        With the world's initialization views (``views``, given at reset) the frames are the world's camera's:
+        at most its ``frames_per_view``, or its exact point features when it hands them (the "paper" sensing).
+        Without, the pursuer renders them with its own ``sensor`` (a stand-alone pursuer, e.g. a benchmark)."""
+        views = self.views
+        if views is not None and views.features is not None:
+            return views.features(np.asarray(pose, dtype=float))
+        if views is not None:
+            frames = min(self.aux_frames, views.frames_per_view)
+
+            def frame() -> np.ndarray:
+                return views.frame(pose)
+        else:
+            noisy = self.sensor.noise is not None and not self.sensor.noise.is_null
+            frames = self.aux_frames if noisy else 1
+            buffer = FrameBuffer(self.camera)  # the same images as sensor.render, drawn into one frame
+            sensor = self.sensor
+
+            def frame() -> np.ndarray:
+                return buffer.render(sensor.pattern, pose, np.zeros(2), math.pi / 2, noise=sensor.noise, rng=rng)
+
         acc = np.zeros((self.detector.n_markers, 2))
         seen = np.zeros(self.detector.n_markers)
-        buffer = FrameBuffer(self.camera)  # the same images as sensor.render, drawn into one frame
-        sensor = self.sensor
         for _ in range(frames):
-            image = buffer.render(sensor.pattern, pose, np.zeros(2), math.pi / 2, noise=sensor.noise, rng=rng)
+            image = frame()
             px = detect_markers(image, self.detector)
             ok = np.isfinite(px[:, 0])
             acc[ok] += px[ok]

@@ -40,6 +40,7 @@ STATUS_FEW_MARKERS = 2  # some markers, too few to estimate: Theorem 1 on (predi
 STATUS_OUT_OF_VIEW = 3  # no marker: rotate in place towards where the evader was last seen
 STATUS_FAILED = 4  # estimator failed / non-finite: Theorem 1 on the filter prediction (else drive straight)
 STATUS_REJECTED = 5  # estimate far outside the filter's gate: Theorem 1 on the filter prediction
+STATUS_NO_FRAME = 6  # the frame did not arrive (dropped): Theorem 1 on the filter prediction (else drive straight)
 STATUS_NAMES = {
     STATUS_OK: "ok",
     STATUS_DEGENERATE: "degenerate",
@@ -47,6 +48,7 @@ STATUS_NAMES = {
     STATUS_OUT_OF_VIEW: "out_of_view",
     STATUS_FAILED: "failed",
     STATUS_REJECTED: "rejected",
+    STATUS_NO_FRAME: "no_frame",
 }
 
 
@@ -75,11 +77,14 @@ class TrackingMixin:
 
     # --- one frame: markers -> 1D points -> estimate -> status -------------------------------------
 
-    def _measure(self, image: np.ndarray) -> tuple[int, tuple[float, float], float, np.ndarray, np.ndarray, int]:
+    def _measure(
+        self, image: np.ndarray, features: np.ndarray | None = None
+    ) -> tuple[int, tuple[float, float], float, np.ndarray, np.ndarray, int]:
         """Algorithm 1 steps 4-7 and 9 on one image: ``(status, raw, E, pixels, visible, n_visible)``, with the
         tracked marker centroids ``pixels`` (K, 2), the mask of the ``visible`` ones, the estimator's reduced
-        state ``raw`` if it accepted one (NaN otherwise) and its transfer error ``E``."""
-        pixels = self.tracker.update(image)
+        state ``raw`` if it accepted one (NaN otherwise) and its transfer error ``E``. With ``features`` (the
+        exact point projections of the "paper" sensing) they stand in for the detected centroids."""
+        pixels = self.tracker.update(image) if features is None else np.asarray(features, dtype=float)
         w = self.points_1d(pixels)
         visible = np.isfinite(w[:, 0])
         n_visible = int(np.count_nonzero(visible))
@@ -206,7 +211,8 @@ class TrackingMixin:
         return status, q
 
     def _advance(self, u1: float, u2: float) -> None:
-        """Odometry and the filter's prediction to the next frame, from the pursuer's own command (Eq. 3)."""
+        """Odometry and the filter's prediction to the next frame from wheel speeds (Eq. 3): the encoders'
+        reading when the world gives one, else the pursuer's own command."""
         nu, omega = 0.5 * (u1 + u2), (u2 - u1) / (2.0 * self.params.b)
         self.pose = ddr_pose_after_floats(*self.pose, nu, omega, self.dt)
         if self.filter is not None:

@@ -18,6 +18,7 @@ from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering
 from pursuit_env.envs.world import EpisodeEndedError, PursuitWorld
 from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import Sensing
 
 __all__ = ["EpisodeEndedError", "PursuitEvasionEnv", "env", "parallel_env", "raw_env"]
 
@@ -38,7 +39,9 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
       (Eq. 3: nu = (u1 + u2)/2, omega = (u2 - u1)/(2b)). Out-of-range values are clipped to [-Vp, Vp].
     * `evader_0`: `Box(-1, 1, (2,), float32)`, the evader's velocity divided by Ve in the pursuer's reduced
       frame at the start of the step (x to the pursuer's right, y along its heading), clipped to the unit
-      disc; it is held constant in the world frame over the step.
+      disc; it is held constant in the world frame over the step. With `evader_body="controlled"`:
+      `Box(-1, 1, (3,))`, the third component the body's turn rate / `engine.MAX_BODY_RATE` (pi rad/s; CCW
+      positive), with which the evader can turn its markers away from the camera.
     Non-finite or wrongly shaped actions raise ValueError naming the agent; a missing or unknown agent in
     the action dict raises ValueError; step() before reset() or after the episode ended raises
     `EpisodeEndedError` (a gymnasium `ResetNeeded`).
@@ -54,7 +57,8 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
     * `evader_0`: `Box((9,), float32)` with fields `spaces.EVADER_OBS_FIELDS`: x, y, r, sin(phi), cos(phi)
       (Eqs. 1, 4), the pursuer's last nu/Vp and omega/(Vp/b) (Eq. 3), 1.0 if the state is in R_R
       (Theorem 1) else 0.0, and the elapsed time / max_time. `spaces.evader_observation_vector` computes it
-      from `simulate`'s evader dict.
+      from `simulate`'s evader dict. With `evader_body="controlled"`: `Box((11,))`, adding the sine and cosine of
+      its body heading relative to its line of sight to the pursuer (`spaces.EVADER_BODY_OBS_FIELDS`).
     R = start_radius_max + (Vp + Ve) max_time bounds the distance, so observations never leave their Box.
 
     ## Rewards
@@ -84,8 +88,10 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
     ## Arguments
     `pursuer_obs` ("image" | "state" | "bearings"), `camera` ("conventional" (65 deg half-FOV > S) |
     "conventional-narrow" (40 deg < S) | "omnidirectional" | a camera instance), `evader_body` ("velocity"
-    | "fixed" | "facing": how the marker pattern turns), `noise` (`ImageNoise`: pixel noise, blur and
-    dropped markers, drawn from the env's RNG), `pattern` (`MarkerPattern`), `params` (`GameParams`), `dt`,
+    | "fixed" | "facing" | "controlled": how the marker pattern turns), `sensing` ("ideal" (default) |
+    "paper" | "realistic" | a `pursuit_env.sensing.Sensing`: the world's camera, frame stream and odometry),
+    `noise` (`ImageNoise`: pixel noise, blur and dropped markers, drawn from the env's RNG; overrides the
+    sensing's), `pattern` (`MarkerPattern`), `params` (`GameParams`), `dt`,
     `max_time`, `start`, `start_radius_max` (5 m), `max_cycles`, `shaping`, `render_mode` (None |
     "rgb_array" | "human"), `render_partition` (draw the partition in the pursuer's frame).
 
@@ -95,6 +101,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
 
     ## Version History
     * v0: initial version.
+    * v1 (`PursuitEvasion/PursuitEvasion-v1`): `evader_body="controlled"` and `sensing="realistic"`.
     """
 
     metadata = {
@@ -121,6 +128,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
         max_cycles: int | None = None,
         shaping: float | str = 0.0,
         render_partition: bool = True,
+        sensing: str | Sensing = "ideal",
     ) -> None:
         check_render_mode(render_mode)
         self.world = PursuitWorld(
@@ -137,6 +145,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
             max_cycles=max_cycles,
             shaping=shaping,
             keep_trails=render_mode is not None,
+            sensing=sensing,
         )
         self.render_mode = render_mode
         self.render_partition = bool(render_partition)
@@ -147,7 +156,10 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
             sp.PURSUER: self.world.pursuer_observation_space(),
             sp.EVADER: self.world.evader_observation_space(),
         }
-        self._act_spaces = {sp.PURSUER: sp.pursuer_action_space(self.world.params), sp.EVADER: sp.evader_action_space()}
+        self._act_spaces = {
+            sp.PURSUER: sp.pursuer_action_space(self.world.params),
+            sp.EVADER: sp.evader_action_space(self.world.controlled_body),
+        }
         self.observation_spaces = dict(self._obs_spaces)
         self.action_spaces = dict(self._act_spaces)
         self.state_space = self._obs_spaces[sp.EVADER]
@@ -195,9 +207,9 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
             extra = [a for a in actions if a not in self.agents]
             raise ValueError(f"actions must hold exactly {self.agents}; missing {missing}, unknown {extra}")
         u = validate_wheel_speeds(actions[sp.PURSUER], world.params, sp.PURSUER)
-        v = sp.evader_action_to_velocity(actions[sp.EVADER], world.params, sp.EVADER)
+        v, rate = sp.evader_action(actions[sp.EVADER], world.params, sp.EVADER, world.controlled_body)
         before = world.shaping_term()
-        reward = world.evader_reward(world.step(u, v), before)
+        reward = world.evader_reward(world.step(u, v, rate), before)
         obs = {sp.PURSUER: world.pursuer_observation(), sp.EVADER: world.evader_vector()}
         rewards = {sp.PURSUER: -reward, sp.EVADER: reward}
         term, trunc = world.captured, world.truncated

@@ -14,12 +14,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, make_camera
+from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
-from pursuit_env.envs.world import PursuitWorld
-from pursuit_env.game.engine import validate_evader_velocity, validate_wheel_speeds
+from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls
+from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import Sensing
 
 
 def is_policy(obj: Any) -> bool:
@@ -43,21 +44,6 @@ def opponent_policy(opponent: Any, role: str) -> Any:
             return made
         raise ValueError(f"{role} factory {opponent!r} returned {made!r}, which is not a policy")
     raise ValueError(f"{role} {opponent!r} is not a policy: it needs reset(params, rng, dt) and act(observation)")
-
-
-def _check_no_sensing_conflict(sensor: Any, **given: Any) -> None:
-    """A pursuer that brings its own sensor renders its images with it: a camera, noise or pattern given to the
-    env as well must agree with it (an env option that would be silently ignored is an error)."""
-    for name, value in given.items():
-        if value is None:
-            continue
-        own = getattr(sensor, name, None)
-        same = own == (make_camera(value) if name == "camera" else value)
-        if not same:
-            raise ValueError(
-                f"{name}={value!r} conflicts with the pursuer's own sensor ({name}={own!r}), with which it renders "
-                f"its images; set it on the pursuer (e.g. VisualPursuer({name}=...)) or leave the env's unset"
-            )
 
 
 class _SingleAgentEnv(WorldRendering, gym.Env):
@@ -85,7 +71,6 @@ class _SingleAgentEnv(WorldRendering, gym.Env):
 
     def _warn(self, message: str) -> None:
         gym.logger.warn(message)
-
 
 
 class EvaderEnv(_SingleAgentEnv):
@@ -145,20 +130,21 @@ class EvaderEnv(_SingleAgentEnv):
         shaping: float | str = 0.0,
         render_mode: str | None = None,
         render_partition: bool = True,
+        sensing: str | Sensing = "ideal",
     ) -> None:
         self.pursuer = opponent_policy(pursuer, "pursuer")
         kind = getattr(self.pursuer, "observation_kind", "state")
-        if kind not in sp.PURSUER_OBS_KINDS:
-            raise ValueError(f"pursuer.observation_kind must be one of {sp.PURSUER_OBS_KINDS}, got {kind!r}")
-        sensor = getattr(self.pursuer, "sensor", None) if kind == "image" else None
-        if sensor is not None:
-            _check_no_sensing_conflict(sensor, camera=camera, noise=noise, pattern=pattern)
+        if kind not in POLICY_OBS_KINDS:
+            raise ValueError(f"pursuer.observation_kind must be one of {POLICY_OBS_KINDS}, got {kind!r}")
+        if camera is None:  # the robot's camera: the one the pursuer models, else the conventional preset
+            camera = getattr(self.pursuer, "camera", None) or "conventional"
         world = PursuitWorld(
             pursuer_obs=kind,
-            camera=getattr(sensor, "camera", camera if camera is not None else "conventional"),
+            camera=camera,
             evader_body=evader_body,
-            noise=getattr(sensor, "noise", noise),
-            pattern=getattr(sensor, "pattern", pattern),
+            noise=noise,
+            pattern=pattern,
+            sensing=sensing,
             params=params,
             dt=dt,
             max_time=max_time,
@@ -166,15 +152,14 @@ class EvaderEnv(_SingleAgentEnv):
             start_radius_max=start_radius_max,
             shaping=shaping,
         )
-        if sensor is not None:
-            world.sensor = sensor
         self._setup(world, render_mode, render_partition)
         self.observation_space = world.evader_observation_space()
-        self.action_space = sp.evader_action_space()
+        self.action_space = sp.evader_action_space(world.controlled_body)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         self._reset_game(seed, options)
         self.pursuer.reset(self.world.params, self.world.p_rng, self.world.dt)
+        self.world.initialize_pursuer(self.pursuer)
         if self.render_mode == "human":
             self.render()
         return self.world.evader_vector(), self.world.info()
@@ -182,14 +167,10 @@ class EvaderEnv(_SingleAgentEnv):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         world = self.world
         world.check_can_step()
-        v = sp.evader_action_to_velocity(action, world.params, sp.EVADER)
-        if world.pursuer_obs == "state":
-            pursuer_obs: Any = np.array(world.q)
-        else:
-            pursuer_obs = world.pursuer_observation()
-        u = validate_wheel_speeds(self.pursuer.act(pursuer_obs), world.params, "pursuer policy")
+        v, rate = sp.evader_action(action, world.params, sp.EVADER, world.controlled_body)
+        u = validate_wheel_speeds(self.pursuer.act(world.policy_observation()), world.params, "pursuer policy")
         before = world.shaping_term()
-        reward = world.evader_reward(world.step(u, v), before)
+        reward = world.evader_reward(world.step(u, v, rate), before)
         if self.render_mode == "human":
             self.render()
         return world.evader_vector(), reward, world.captured, world.truncated, world.info()
@@ -246,9 +227,11 @@ class PursuerEnv(_SingleAgentEnv):
         shaping: float | str = 0.0,
         render_mode: str | None = None,
         render_partition: bool = True,
+        sensing: str | Sensing = "ideal",
     ) -> None:
         self.evader = opponent_policy(evader, "evader")
         world = PursuitWorld(
+            sensing=sensing,
             pursuer_obs=pursuer_obs,
             camera=camera,
             evader_body=evader_body,
@@ -277,9 +260,10 @@ class PursuerEnv(_SingleAgentEnv):
         world = self.world
         world.check_can_step()
         u = validate_wheel_speeds(action, world.params, sp.PURSUER)
-        v = validate_evader_velocity(self.evader.act(world.evader_policy_observation()), world.params, "evader policy")
+        action_e = self.evader.act(world.evader_policy_observation())
+        v, rate = evader_controls(action_e, world.params, world.controlled_body, "evader policy")
         before = world.shaping_term()
-        reward = -world.evader_reward(world.step(u, v), before)
+        reward = -world.evader_reward(world.step(u, v, rate), before)
         obs = world.pursuer_observation()
         if self.render_mode == "human":
             self.render()

@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from pursuit_env.cameras import Camera
 from pursuit_env.game import partition
-from pursuit_env.game.engine import real_array
+from pursuit_env.game.engine import MAX_BODY_RATE, real_array
 from pursuit_env.params import GameParams
 
 PURSUER = "pursuer_0"
@@ -43,6 +43,10 @@ EVADER_OBS_FIELDS = (
 )
 """Layout of the evader's observation vector (float32, shape (9,)); see `evader_observation_vector`."""
 N_EVADER_OBS = len(EVADER_OBS_FIELDS)
+
+EVADER_BODY_OBS_FIELDS = ("sin_body", "cos_body")
+"""With ``evader_body="controlled"`` the evader's observation adds these: the sine and cosine of its body heading
+relative to its line of sight to the pursuer (0 when the body's front, the target's apex, faces the pursuer)."""
 
 REGION_NAMES = tuple(partition.REGION_NAMES[code] for code in range(len(partition.REGION_NAMES)))
 """Names of the region codes of `partition` (`info["region"]`): REGION_NAMES[code], i.e. ("captured", "R_S", "R_R")
@@ -129,12 +133,22 @@ def observation_radius(params: GameParams, max_time: float, start_radius_max: fl
     return start_radius_max + (params.v_pursuer + params.v_evader) * max_time
 
 
-def evader_observation_space(params: GameParams, max_time: float, start_radius_max: float) -> spaces.Box:
-    """Box of the evader's observation vector (EVADER_OBS_FIELDS)."""
+def evader_observation_space(
+    params: GameParams, max_time: float, start_radius_max: float, controlled: bool = False
+) -> spaces.Box:
+    """Box of the evader's observation vector (EVADER_OBS_FIELDS, and EVADER_BODY_OBS_FIELDS if ``controlled``)."""
     R = observation_radius(params, max_time, start_radius_max)
-    low = np.array([-R, -R, 0.0, -1.0, -1.0, -1.0, -1.0, 0.0, 0.0], dtype=np.float32)
-    high = np.array([R, R, R, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0], dtype=np.float32)
-    return spaces.Box(low, high, dtype=np.float32)
+    low = [-R, -R, 0.0, -1.0, -1.0, -1.0, -1.0, 0.0, 0.0] + ([-1.0, -1.0] if controlled else [])
+    high = [R, R, R, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0] + ([1.0, 1.0] if controlled else [])
+    return spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
+
+
+def body_relative_heading(
+    pose: tuple[float, float, float], evader: tuple[float, float], heading: float
+) -> tuple[float, float]:
+    """(sin, cos) of the evader's body heading relative to its line of sight to the pursuer."""
+    a = heading - math.atan2(pose[1] - evader[1], pose[0] - evader[0])
+    return math.sin(a), math.cos(a)
 
 
 def pursuer_state_space(params: GameParams, max_time: float, start_radius_max: float) -> spaces.Box:
@@ -149,9 +163,10 @@ def pursuer_action_space(params: GameParams) -> spaces.Box:
     return spaces.Box(-vp, vp, (2,), dtype=np.float32)
 
 
-def evader_action_space() -> spaces.Box:
-    """Box(-1, 1, (2,)): the evader's velocity / Ve in the pursuer's reduced frame, clipped to the unit disc."""
-    return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+def evader_action_space(controlled: bool = False) -> spaces.Box:
+    """Box(-1, 1, (2,)): the evader's velocity / Ve in the pursuer's reduced frame, clipped to the unit disc; with
+    ``controlled`` a third component, the body's turn rate / `engine.MAX_BODY_RATE` (positive: CCW)."""
+    return spaces.Box(-1.0, 1.0, (3 if controlled else 2,), dtype=np.float32)
 
 
 # --- images and bearings ------------------------------------------------------------------------
@@ -200,22 +215,33 @@ def evader_action_to_velocity(action: Any, params: GameParams, who: str = EVADER
 
     Raises ValueError (naming `who`) for a wrong shape or a non-finite entry.
     """
+    return evader_action(action, params, who, controlled=False)[0]
+
+
+def evader_action(
+    action: Any, params: GameParams, who: str = EVADER, controlled: bool = False
+) -> tuple[np.ndarray, float]:
+    """(reduced-frame velocity (2,), body turn rate in rad/s) of an evader action: (2,), or (3,) if ``controlled``
+    (the third component clipped to [-1, 1] and scaled by `engine.MAX_BODY_RATE`)."""
     a = real_array(action, who, "action")
-    if a.shape != (2,):
-        raise ValueError(f"{who}: action must have shape (2,), got {a.shape}")
-    if not (math.isfinite(a[0]) and math.isfinite(a[1])):
+    n_action = 3 if controlled else 2
+    if a.shape != (n_action,):
+        raise ValueError(f"{who}: action must have shape ({n_action},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
         raise ValueError(f"{who}: action must be finite, got {a.tolist()}")
+    rate = min(max(float(a[2]), -1.0), 1.0) * MAX_BODY_RATE if controlled else 0.0
     ve = params.v_evader
     vx, vy = float(a[0]) * ve, float(a[1]) * ve
     n = math.hypot(vx, vy)
     if n > ve:
         vx, vy = vx * (ve / n), vy * (ve / n)
-    return np.array([vx, vy])
+    return np.array([vx, vy]), rate
 
 
 __all__ = [
     "AGENTS",
     "EVADER",
+    "EVADER_BODY_OBS_FIELDS",
     "EVADER_OBS_FIELDS",
     "INFO_FIELDS",
     "PURSUER",

@@ -1,8 +1,10 @@
-"""The world of the envs: the one game engine plus what the players sense (Secs. 2-4).
+"""The world of the envs: the one game engine plus what the players sense (Secs. 2-5).
 
-`PursuitWorld` is a `pursuit_env.game.engine.Game` (the exact zero-order-hold step that `simulate` drives)
-with the env's randomness, its random starts, the pursuer's camera and the observations of both players.
-The parallel env and the single-agent envs wire it to their APIs.
+`PursuitWorld` is a `pursuit_env.game.engine.Game` (the exact zero-order-hold step) with the env's randomness,
+its random starts, the pursuer's camera and odometry under the world's `Sensing`, and the observations of both
+players. `simulate`, the parallel env and the single-agent envs drive it. The world owns the sensing: its camera
+renders every frame (with its noise, occlusion, scene, distortion, blur), delivers it with its latency and
+drops, reads the pursuer's wheel odometry, and takes Algorithm 1's initialization views for a visual pursuer.
 """
 
 from __future__ import annotations
@@ -19,9 +21,24 @@ from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor,
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game import partition
-from pursuit_env.game.engine import Game, check_evader_body, check_time_step, evader_observation, parse_start
+from pursuit_env.game.engine import (
+    MAX_BODY_RATE,
+    Game,
+    check_evader_body,
+    check_time_step,
+    evader_observation,
+    parse_start,
+    real_array,
+    validate_evader_velocity,
+)
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import FrameStream, Odometry, Perception, Sensing, VisualObservation, world_camera
+from pursuit_env.sensing.observation import InitializationViews
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
+
+POLICY_OBS_KINDS = (*sp.PURSUER_OBS_KINDS, "visual")
+"""What a pursuer *policy* may ask for (its ``observation_kind``): the envs' kinds, or "visual", a
+`VisualObservation` (the frame, the odometry reading, the paper's point features)."""
 
 TRAIL_LENGTH = 2000
 """Number of past positions drawn as trails by the world view."""
@@ -31,13 +48,27 @@ class EpisodeEndedError(ResetNeeded, RuntimeError):
     """step() was called before reset() or after the episode ended (capture or time limit)."""
 
 
+def evader_controls(action: Any, params: GameParams, controlled: bool, who: str = "evader") -> tuple[np.ndarray, float]:
+    """An evader policy's action: a reduced-frame velocity (2,), or with a controlled body (3,) velocity and
+    body turn rate (rad/s, clipped to `MAX_BODY_RATE`); a 2-vector leaves a controlled body still."""
+    a = real_array(action, who, "action")
+    if controlled and a.shape == (3,):
+        rate = float(a[2])
+        if not np.isfinite(rate):
+            raise ValueError(f"{who}: the body rate must be finite, got {rate!r}")
+        return validate_evader_velocity(a[:2], params, who), min(max(rate, -MAX_BODY_RATE), MAX_BODY_RATE)
+    return validate_evader_velocity(a, params, who), 0.0
+
+
 class PursuitWorld(Game):
     """One game of the engine with the env's RNG, random starts, camera and observations.
 
     Randomness: one Generator `rng`, (re)seeded by `reset(seed)`. Each episode spawns three children, in
-    `simulate`'s order, for the pursuer policy, the evader policy and the camera noise; a random start is
-    then drawn from `rng` itself (r uniform over the annulus area, r in [1.05 l, start_radius_max], any
-    bearing). So a fixed start and the same seed give `simulate(..., seed=seed)`'s episode.
+    `simulate`'s order, for the pursuer policy, the evader policy and the camera noise (`s_rng`); a random
+    start is then drawn from `rng` itself (r uniform over the annulus area, r in [1.05 l, start_radius_max], any
+    bearing). The sensing's other draws (the initialization views, the scene, dropped frames, odometry) come
+    from children of `s_rng`, which leave its own stream as it was. So a fixed start and the same seed give
+    `simulate(..., seed=seed)`'s episode.
     """
 
     def __init__(
@@ -56,12 +87,13 @@ class PursuitWorld(Game):
         max_cycles: int | None = None,
         shaping: float | str = 0.0,
         keep_trails: bool = False,
+        sensing: str | Sensing = "ideal",
     ) -> None:
         params = params if params is not None else GameParams()
         if not isinstance(params, GameParams):
             raise ValueError(f"params must be a GameParams, got {params!r}")
         dt, max_time = check_time_step(dt, max_time)
-        if pursuer_obs not in sp.PURSUER_OBS_KINDS:
+        if pursuer_obs not in POLICY_OBS_KINDS:
             raise ValueError(f"pursuer_obs must be one of {sp.PURSUER_OBS_KINDS}, got {pursuer_obs!r}")
         check_evader_body(evader_body)
         if noise is not None and not isinstance(noise, ImageNoise):
@@ -75,10 +107,15 @@ class PursuitWorld(Game):
             )
         super().__init__(params, dt, max_time, evader_body, None if max_cycles is None else int(max_cycles))
         self.pursuer_obs = pursuer_obs
-        self.camera = make_camera(camera)
-        self.pattern = pattern if pattern is not None else MarkerPattern()
-        self.noise = noise
-        self.sensor = MarkerSensor(self.camera, self.pattern, noise)
+        self.sensing = Sensing.of(sensing)
+        if noise is not None:  # the env's noise= wins over the preset's
+            from dataclasses import replace
+
+            self.sensing = replace(self.sensing, noise=noise)
+        self.noise = self.sensing.noise
+        self.camera = world_camera(make_camera(camera), self.sensing)
+        self.pattern = pattern if pattern is not None else self.sensing_pattern()
+        self.controlled_body = evader_body == "controlled"
         self.start = None if start is None else parse_start(start, self.params)
         self.start_radius_min = r_min
         self.start_radius_max = float(start_radius_max)
@@ -97,6 +134,12 @@ class PursuitWorld(Game):
     def max_cycles(self, value: int | None) -> None:
         self.max_steps = value
 
+    def sensing_pattern(self) -> MarkerPattern:
+        """The marker pattern the sensing asks for: the paper's single target, or copies around the body."""
+        if self.sensing.targets == 1:
+            return MarkerPattern()
+        return MarkerPattern.ring(self.sensing.targets)
+
     # -- spaces
 
     def pursuer_observation_space(self) -> spaces.Box:
@@ -107,7 +150,7 @@ class PursuitWorld(Game):
         return sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max)
 
     def evader_observation_space(self) -> spaces.Box:
-        return sp.evader_observation_space(self.params, self.max_time, self.start_radius_max)
+        return sp.evader_observation_space(self.params, self.max_time, self.start_radius_max, self.controlled_body)
 
     # -- episode
 
@@ -134,7 +177,16 @@ class PursuitWorld(Game):
             phi = self.rng.uniform(-math.pi, math.pi)
             q0 = np.array([r * math.sin(phi), r * math.cos(phi)])
         self.reset_state(q0)
+        aux_rng, scene_rng, stream_rng, odometry_rng = self.s_rng.spawn(4)
+        self.perception = Perception(self.camera, self.pattern, self.sensing, scene_rng)
+        self._aux_rng = aux_rng
+        self.stream: FrameStream[tuple[np.ndarray, np.ndarray | None, float]] = FrameStream(
+            self.sensing.latency_frames, self.sensing.frame_drop_probability, stream_rng
+        )
+        self.odometry = Odometry(self.sensing.odometry, odometry_rng)
+        self.odometry_reading: tuple[float, float] | None = None
         self.image: np.ndarray | None = None
+        self.delivered: tuple[np.ndarray, np.ndarray | None, float] | None = None
         self.tracker = MarkerTracker(self.detector) if self.pursuer_obs == "bearings" else None
         self.trail_pursuer: deque[tuple[float, float]] = deque([self.pose[:2]], maxlen=TRAIL_LENGTH)
         self.trail_evader: deque[tuple[float, float]] = deque([self.evader], maxlen=TRAIL_LENGTH)
@@ -146,9 +198,14 @@ class PursuitWorld(Game):
             how = f"captured at t = {self.capture_time:.6g} s" if self.captured else f"truncated at t = {self.t:.6g} s"
             raise EpisodeEndedError(f"step() called after the episode ended ({how}); call reset() to start a new one")
 
-    def step(self, wheel_speeds: np.ndarray, velocity_reduced: np.ndarray) -> float:
-        """Advance by one step (validated inputs); returns the time taken (dt, less at capture or the time limit)."""
-        step = self.advance(wheel_speeds.tolist(), velocity_reduced.tolist())
+    def step(self, wheel_speeds: np.ndarray, velocity_reduced: np.ndarray, body_rate: float = 0.0) -> float:
+        """Advance by one step (validated inputs); returns the time taken (dt, less at capture or the time limit).
+
+        The wheels turn as commanded up to the sensing's slip (the game steps with the true wheel speeds); the
+        encoders' reading is kept for the pursuer (`odometry_reading`). ``body_rate`` (rad/s) turns the evader's
+        body in "controlled" mode."""
+        true, self.odometry_reading = self.odometry.wheels(wheel_speeds.tolist())
+        step = self.advance(true, velocity_reduced.tolist(), body_rate)
         if self.keep_trails:
             self.trail_pursuer.append(self.pose[:2])
             self.trail_evader.append(self.evader)
@@ -168,23 +225,64 @@ class PursuitWorld(Game):
 
     # -- observations
 
-    def pursuer_observation(self) -> np.ndarray:
-        """The pursuer's observation of kind `pursuer_obs`, a fresh array."""
+    def capture(self) -> tuple[np.ndarray, np.ndarray | None, float] | None:
+        """The camera captures this step's frame; returns what reaches the pursuer now (the frame of
+        ``latency_frames`` steps ago, its point features and capture time), or None when it is dropped."""
+        omega = (self.last_u[1] - self.last_u[0]) / (2.0 * self.params.b)
+        frame = self.perception.render(self.pose, self.evader, self.heading, self.s_rng, omega)
+        features = (
+            self.perception.features(self.pose, self.evader, self.heading) if self.sensing.exact_features else None
+        )
+        delivered = self.stream.push((frame, features, self.t))
+        if delivered is not None:
+            self.delivered = delivered
+        return delivered
+
+    def pursuer_observation(self) -> Any:
+        """The pursuer's observation of kind `pursuer_obs`: a fresh array, or a `VisualObservation` ("visual").
+
+        For the image and bearings kinds a dropped frame repeats the last frame that arrived."""
         if self.pursuer_obs == "state":
             return np.array(self.q, dtype=np.float32)
-        self.image = self.sensor.render(self.pose, self.evader, self.heading, self.s_rng)
+        delivered = self.capture()
+        if self.pursuer_obs == "visual":
+            image, features, frame_time = delivered if delivered is not None else (None, None, self.t)
+            self.image = image if image is not None else self.image
+            return VisualObservation(image, self.odometry_reading, features, frame_time)
+        self.image = self.delivered[0]
         if self.pursuer_obs == "image":
             return self.image
         return sp.bearings_observation(self.camera, self.tracker.update(self.image))
 
+    def initialization_views(self) -> InitializationViews:
+        """Algorithm 1's initialization views with the world's camera, for a visual pursuer at reset."""
+        return self.perception.initialization_views(self._aux_rng)
+
+    def initialize_pursuer(self, pursuer: Any) -> None:
+        """Hand an image pursuer Algorithm 1's initialization views, right after its reset (if it takes them)."""
+        receive = getattr(pursuer, "receive_initialization", None)
+        if callable(receive) and self.pursuer_obs in ("image", "visual"):
+            receive(self.initialization_views())
+
+    def policy_observation(self) -> Any:
+        """What a pursuer *policy* acts on: the float64 reduced state ("state"), else `pursuer_observation`."""
+        if self.pursuer_obs == "state":
+            return np.array(self.q)
+        return self.pursuer_observation()
+
     def evader_vector(self) -> np.ndarray:
-        """The evader's observation vector (`spaces.EVADER_OBS_FIELDS`)."""
+        """The evader's observation vector (`spaces.EVADER_OBS_FIELDS`, + `EVADER_BODY_OBS_FIELDS` if controlled)."""
         x, y = self.q
-        return sp.evader_vector_from_values(x, y, *self.last_u, self.t, self.region, self.params, self.max_time)
+        vec = sp.evader_vector_from_values(x, y, *self.last_u, self.t, self.region, self.params, self.max_time)
+        if not self.controlled_body:
+            return vec
+        return np.append(vec, np.array(sp.body_relative_heading(self.pose, self.evader, self.heading), np.float32))
 
     def evader_policy_observation(self) -> dict[str, Any]:
-        """The dict a scripted evader policy acts on (`engine.evader_observation`)."""
-        return evader_observation(np.array(self.pose), np.array(self.evader), self.t, np.array(self.last_u), self.dt)
+        """The dict a scripted evader policy acts on (`engine.evader_observation`, and its body heading)."""
+        obs = evader_observation(np.array(self.pose), np.array(self.evader), self.t, np.array(self.last_u), self.dt)
+        obs["body_heading"] = self.heading
+        return obs
 
     def info(self) -> dict[str, Any]:
         """Per-step info with one fixed schema from reset to the end (`spaces.INFO_FIELDS`), fresh each call.

@@ -113,12 +113,12 @@ def _draw_partition(img: np.ndarray, view: _View, params: GameParams, pose: np.n
     tinted = img.copy()
     tinted[...] = _ROTATE_TINT_BGR
     for poly in polygons:
-        cv2.fillPoly(tinted, [view.fixed(kin.reduced_to_world(pose, poly)).reshape(-1, 1, 2)], _BG, cv2.LINE_AA,
-                     _SHIFT)
+        cv2.fillPoly(tinted, [view.fixed(kin.reduced_to_world(pose, poly)).reshape(-1, 1, 2)], _BG, cv2.LINE_AA, _SHIFT)
     _circle(tinted, view, pose[:2], params.l, _BG, -1)
     cv2.addWeighted(tinted, 0.45, img, 0.55, 0.0, dst=img)
     lines = curves + [
-        m for c in (partition.universal_surface(params, r_max), partition.dispersal_surface(params, r_max))
+        m
+        for c in (partition.universal_surface(params, r_max), partition.dispersal_surface(params, r_max))
         for m in _mirrors(c)
     ]
     pts = [view.fixed(kin.reduced_to_world(pose, m)).reshape(-1, 1, 2) for m in lines]

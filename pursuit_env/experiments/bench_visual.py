@@ -17,9 +17,9 @@ import numpy as np
 from policies.evaders import OptimalEvader
 from policies.pursuers import FeedbackPursuer
 from policies.visual import VisualPursuer
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.game.law import feedback_wheel_speeds
-from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 from pursuit_env.vision.detection import MarkerTracker
 

@@ -29,6 +29,7 @@ from pursuit_env.experiments.arguments import (
     pursuer_spec,
 )
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import REFERENCE_NOISE
 
 DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
 DEFAULT_EVADERS = SCRIPTED_EVADERS
@@ -107,12 +108,21 @@ def league_tasks(
 def play_task(task: GameTask) -> dict:
     """Play one league game and return its row (plain types only)."""
     from policies.registry import make_evader, make_pursuer
-    from pursuit_env.game.simulate import simulate
+    from pursuit_env.envs.simulate import simulate
     from pursuit_env.game.value import game_value
 
     pursuer = make_pursuer(task.pursuer, trust_model=task.trust_model)
     evader = make_evader(resolve_evader_spec(task.evader, task.start_index, task.seed), trust_model=task.trust_model)
-    ep = simulate(pursuer, evader, task.start, params=task.params, dt=task.dt, max_time=task.max_time, seed=task.seed)
+    ep = simulate(
+        pursuer,
+        evader,
+        task.start,
+        params=task.params,
+        dt=task.dt,
+        max_time=task.max_time,
+        seed=task.seed,
+        noise=REFERENCE_NOISE,  # the visual pursuers' reference 0.5 px (the state pursuers see no images)
+    )
     value = float(game_value(*task.start, task.params))
     return {
         "pursuer": task.pursuer,

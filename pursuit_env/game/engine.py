@@ -21,8 +21,13 @@ from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
 from pursuit_env.params import GameParams, real_number
 
-EVADER_BODY_MODES = ("fixed", "velocity", "facing")
-"""How the evader's body (its marker pattern) turns: fixed, along its velocity, or facing the pursuer."""
+EVADER_BODY_MODES = ("fixed", "velocity", "facing", "controlled")
+"""How the evader's body (its marker pattern) turns: fixed, along its velocity, facing the pursuer, or
+"controlled": turned by the evader's own action at up to `MAX_BODY_RATE` (an attack on the pursuer's camera)."""
+
+MAX_BODY_RATE = math.pi
+"""Fastest turn of the evader's body in "controlled" mode (rad/s): half a turn per second, a brisk turn of an
+omnidirectional robot's chassis. The evader's third action component in [-1, 1] is its rate over this."""
 
 START_POSE = (0.0, 0.0, math.pi / 2)
 """The pursuer's pose at t = 0: the world origin facing +y, so world and reduced coordinates agree."""
@@ -163,8 +168,10 @@ def next_body_heading(
     velocity_world: tuple[float, float],
     pose: tuple[float, float, float],
     evader: tuple[float, float],
+    turn: float = 0.0,
 ) -> float:
-    """Body heading of the evader's marker pattern: fixed, along its velocity, or facing the pursuer."""
+    """Body heading of the evader's marker pattern after a step: fixed, along its velocity, facing the pursuer,
+    or ("controlled") turned by ``turn`` (rad: the body rate times the step's duration)."""
     # numpy's arctan2 rather than math.atan2: they can differ in the last bit, and the episodes of record were
     # made with numpy's.
     if mode == "velocity":
@@ -173,6 +180,8 @@ def next_body_heading(
         return heading
     if mode == "facing":
         return float(np.arctan2(pose[1] - evader[1], pose[0] - evader[0]))
+    if mode == "controlled":
+        return heading + turn
     return heading
 
 
@@ -220,13 +229,15 @@ class Game:
         self.started = True
         self.done = False
 
-    def advance(self, wheel_speeds: list[float], velocity_reduced: list[float]) -> float:
-        """One step with validated controls; returns the time taken (dt, less at capture or the time limit)."""
+    def advance(self, wheel_speeds: list[float], velocity_reduced: list[float], body_rate: float = 0.0) -> float:
+        """One step with validated controls; returns the time taken (dt, less at capture or the time limit).
+
+        ``body_rate`` (rad/s, |rate| <= MAX_BODY_RATE) turns the evader's body in "controlled" mode."""
         u = (wheel_speeds[0], wheel_speeds[1])
         v = (velocity_reduced[0], velocity_reduced[1])
         duration = min(self.dt, self.max_time - self.t)
         pose, evader, v_world, step, captured = zoh_step(self.pose, self.evader, u, v, duration, self.params)
-        self.heading = next_body_heading(self.evader_body, self.heading, v_world, pose, evader)
+        self.heading = next_body_heading(self.evader_body, self.heading, v_world, pose, evader, body_rate * step)
         self.pose, self.evader = pose, evader
         self.t += step
         self.k += 1

@@ -396,6 +396,7 @@ def test_policy_observation_is_simulates_dict() -> None:
     g = penv.world
     d = penv.policy_observation(E)
     ref = evader_observation(np.array(g.pose), np.array(g.evader), g.t, np.array([0.2, 0.9]), g.dt)
+    ref["body_heading"] = g.heading
     assert d.keys() == ref.keys()
     for key in ref:
         np.testing.assert_array_equal(d[key], ref[key])

@@ -14,8 +14,8 @@ from policies import FeedbackPursuer, OptimalEvader, PurePursuitPursuer, RandomE
 from policies.learned import ModelEvader
 from pursuit_env.cameras import ImageNoise
 from pursuit_env.envs import EpisodeEndedError
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
-from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 from pursuit_env.registration import make_evader_env, make_pursuer_env
 from tests.envs.info_schema import assert_info_schema
@@ -262,14 +262,23 @@ def test_fixed_opponents_by_registry_spec():
         gym.make("PursuitEvasion/Evader-v0", pursuer="telepathic")
 
 
-def test_env_sensing_options_that_the_pursuers_own_sensor_would_override_are_errors() -> None:
-    """The visual pursuer renders with its own sensor: noise= or camera= given to the env must agree with it,
-    else they would be silently ignored (they were)."""
+def test_the_world_renders_what_the_visual_pursuer_sees_with_the_envs_noise() -> None:
+    """The world owns the sensing: the env's noise= (and camera=, sensing=) is what the visual pursuer's frames
+    get; it used to be silently ignored when the pursuer brought its own sensor."""
     from policies.visual import VisualPursuer
+    from pursuit_env.sensing import VisualObservation
 
-    with pytest.raises(ValueError, match=r"noise=ImageNoise\(pixel_std=0.2.*conflicts with the pursuer's own sensor"):
-        EvaderEnv(VisualPursuer("conventional", aux_frames=5), noise=ImageNoise(pixel_std=0.2))
-    with pytest.raises(ValueError, match="camera='omnidirectional' conflicts"):
-        EvaderEnv(VisualPursuer("conventional", aux_frames=5), camera="omnidirectional")
-    env = EvaderEnv(VisualPursuer("omnidirectional", aux_frames=5), camera="omnidirectional", noise=ImageNoise(0.5))
-    assert env.world.noise == ImageNoise(0.5) and env.world.sensor is env.pursuer.sensor
+    seen = []
+    pursuer = VisualPursuer("conventional", aux_frames=5)
+    act = pursuer.act
+    pursuer.act = lambda obs: (seen.append(obs), act(obs))[1]  # type: ignore[method-assign]
+    frames = {}
+    for noise in (None, ImageNoise(pixel_std=2.0)):
+        env = EvaderEnv(pursuer, noise=noise, start=(0.5, 2.5))
+        assert env.world.noise == noise and env.world.camera == pursuer.camera
+        env.reset(seed=0)
+        env.step(np.zeros(2))
+        frames[noise] = seen[-1]
+    assert all(isinstance(o, VisualObservation) for o in frames.values())
+    a, b = (np.argwhere(o.image.any(axis=2)).mean(axis=0) for o in frames.values())
+    assert 0.0 < np.abs(a - b).max() < 5.0  # the same scene, noisy centres: noise= reached the frames

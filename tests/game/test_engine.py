@@ -10,11 +10,11 @@ import pytest
 from policies import FeedbackPursuer, OptimalEvader, RandomEvader, StraightLineEvader, UnpredictableEvader
 from policies.batched import BatchFeedbackPursuer, BatchRandomEvader
 from pursuit_env.envs.pursuit_parallel import parallel_env
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
 from pursuit_env.game.engine import BatchGame, Game, world_to_reduced_floats, zoh_step, zoh_step_batch
-from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 
 

@@ -27,7 +27,7 @@ from policies.learned import (
     save_metadata,
 )
 from pursuit_env.envs import spaces as sp
-from pursuit_env.game.simulate import evader_observation
+from pursuit_env.game.engine import evader_observation
 from pursuit_env.params import GameParams
 
 MAX_TIME, R_MAX = 6.0, 4.0

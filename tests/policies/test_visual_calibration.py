@@ -16,6 +16,7 @@ def test_self_calibration_recovers_the_intrinsics_at_reset():
     vp = VisualPursuer("conventional", intrinsics="self-calibrate")
     assert vp.intrinsics is None  # unknown until the calibration views are taken
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     fx, u0 = vp.intrinsics
     assert vp.calibration is not None and vp.calibration.ok
     assert abs(fx - vp.camera.fx) / vp.camera.fx < 0.02  # the recipe's goal at 0.5 px
@@ -24,8 +25,9 @@ def test_self_calibration_recovers_the_intrinsics_at_reset():
 
 def test_self_calibration_reports_failure_instead_of_a_wrong_calibration():
     vp = VisualPursuer("conventional", intrinsics="self-calibrate", noise=ImageNoise(pixel_std=3.0), aux_frames=1)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
     with pytest.raises(CalibrationError, match="self-calibration failed"):
-        vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+        vp.initialize_standalone()
 
 
 def test_self_calibration_bad_arguments():
@@ -39,9 +41,13 @@ def test_self_calibration_bad_arguments():
 
 @pytest.mark.slow
 def test_self_calibrated_pursuer_plays_the_section_6_2_game_like_the_calibrated_one():
-    truth = simulate(VisualPursuer("conventional"), OptimalEvader(), (1.07, 1.97), seed=1)
+    truth = simulate(VisualPursuer("conventional"), OptimalEvader(), (1.07, 1.97), seed=1, noise=ImageNoise(0.5))
     calibrated = simulate(
-        VisualPursuer("conventional", intrinsics="self-calibrate"), OptimalEvader(), (1.07, 1.97), seed=1
+        VisualPursuer("conventional", intrinsics="self-calibrate"),
+        OptimalEvader(),
+        (1.07, 1.97),
+        seed=1,
+        noise=ImageNoise(0.5),
     )
     assert truth.captured and calibrated.captured
     assert abs(calibrated.capture_time - truth.capture_time) <= 0.02 * truth.capture_time

@@ -11,11 +11,12 @@ import numpy as np
 
 from policies import FeedbackPursuer, OpenLoopPursuer, OptimalEvader, StraightLineEvader, UnpredictableEvader
 from pursuit_env.cameras import MarkerPattern, OmnidirectionalCamera, PinholeCamera, render_markers
+from pursuit_env.envs.simulate import Episode, simulate
 from pursuit_env.experiments.reproduce.experiments import FEEDBACK_MAX_TIME, Experiment
 from pursuit_env.experiments.reproduce.results import Outcome
-from pursuit_env.game.simulate import Episode, simulate
 from pursuit_env.game.value import game_value
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import REFERENCE_NOISE
 
 
 @dataclass
@@ -116,11 +117,16 @@ def run_experiment(
 ) -> ExperimentResult:
     """Play the experiment with the paper's pursuer and with the state-feedback law (same evader, same seed)."""
     pursuer, label, visual, sensor = make_pursuer(exp.pursuer, warn)
-    kwargs: dict[str, Any] = {}
-    if visual:
-        kwargs["sensor"] = sensor
+    # The world renders the visual pursuer's frames with the reference 0.5 px noise; ``sensor`` (the same
+    # camera, pattern and noise) re-renders them for the figures from the same noise stream.
     ep = simulate(
-        pursuer, make_evader(exp.evader), exp.start, params=params, seed=seed, max_time=exp.max_time, **kwargs
+        pursuer,
+        make_evader(exp.evader),
+        exp.start,
+        params=params,
+        seed=seed,
+        max_time=exp.max_time,
+        noise=REFERENCE_NOISE if visual else None,
     )
     fb = simulate(
         FeedbackPursuer(), make_evader(exp.evader), exp.start, params=params, seed=seed, max_time=FEEDBACK_MAX_TIME

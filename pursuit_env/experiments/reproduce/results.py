@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pursuit_env.envs.simulate import Episode
 from pursuit_env.experiments.reproduce.experiments import ANIMATION, EXPERIMENTS, PARTITION_FIGURES
-from pursuit_env.game.simulate import Episode
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.cameras import PinholeCamera
+from pursuit_env.envs.simulate import Episode
 from pursuit_env.experiments.reproduce.experiments import VERTEX_MARKERS
 from pursuit_env.experiments.reproduce.games import ExperimentResult
 from pursuit_env.experiments.reproduce.images import estimated_states
@@ -23,7 +24,6 @@ from pursuit_env.experiments.reproduce.plotting import (
 )
 from pursuit_env.experiments.reproduce.results import Outcome, format_outcome, format_start
 from pursuit_env.game import partition
-from pursuit_env.game.simulate import Episode
 from pursuit_env.params import GameParams
 
 

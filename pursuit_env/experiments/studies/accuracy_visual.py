@@ -23,8 +23,8 @@ import numpy as np
 from policies.evaders import RandomEvader, UnpredictableEvader
 from policies.visual import DEFAULT_AUX_FRAMES, VisualPursuer, join_truth
 from pursuit_env.cameras import ImageNoise, MarkerPattern, PinholeCamera, observe, render_markers
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.experiments.arguments import command_parser, positive_int
-from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
 from pursuit_env.vision.detection import detect_markers
 from pursuit_env.vision.trifocal import Pose, position_crb
@@ -125,8 +125,9 @@ def in_game(camera: str, sigma: float, games: int, seed: int, filtered: bool) ->
         start = (r * math.sin(a), r * math.cos(a))
         evader = RandomEvader() if g % 2 == 0 else UnpredictableEvader()
         kw = {} if filtered else {"filter": None}
-        vp = VisualPursuer(camera, noise=ImageNoise(sigma) if sigma > 0 else None, **kw)
-        ep = simulate(vp, evader, start, seed=seed + g, max_time=20.0)
+        noise = ImageNoise(sigma) if sigma > 0 else None
+        vp = VisualPursuer(camera, noise=noise, **kw)
+        ep = simulate(vp, evader, start, seed=seed + g, max_time=20.0, noise=noise)
         captured += ep.captured
         rec = join_truth(ep)
         ok = np.isfinite(rec["error"]) & (rec["range"] <= 5.0)

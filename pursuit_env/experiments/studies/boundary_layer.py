@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from pursuit_env.experiments.arguments import command_parser, positive_int
 from pursuit_env.experiments.league import league_starts, start_cone
+from pursuit_env.sensing import REFERENCE_NOISE
 
 CAMERAS = {"conventional": "visual-conventional", "omnidirectional": "visual-omni"}
 
@@ -25,11 +26,11 @@ def regret(task: tuple[str, float, tuple[float, float], int]) -> float:
     """Capture time minus game value of one game (inf if not captured)."""
     from policies.evaders import OptimalEvader
     from policies.visual import VisualPursuer
-    from pursuit_env.game.simulate import simulate
+    from pursuit_env.envs.simulate import simulate
     from pursuit_env.game.value import game_value
 
     camera, layer, start, seed = task
-    ep = simulate(VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), start, seed=seed)
+    ep = simulate(VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), start, seed=seed, noise=REFERENCE_NOISE)
     return float(ep.capture_time - game_value(*start)) if ep.captured else math.inf
 
 

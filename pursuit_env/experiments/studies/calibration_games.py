@@ -18,6 +18,7 @@ from policies import FeedbackPursuer, OptimalEvader, UnpredictableEvader
 from policies.visual import VisualPursuer, join_truth
 from pursuit_env import GameParams, simulate
 from pursuit_env.experiments.arguments import command_parser, positive_int
+from pursuit_env.sensing import REFERENCE_NOISE
 
 START = (1.07, 1.97)
 EVADERS = {"optimal": OptimalEvader, "unpredictable": UnpredictableEvader}
@@ -36,8 +37,8 @@ def run(seeds: int) -> list[dict]:
         for name, evader in EVADERS.items():
             truth = VisualPursuer("conventional")
             calibrated = VisualPursuer("conventional", intrinsics="self-calibrate")
-            ep_true = simulate(truth, evader(), START, params=params, seed=seed)
-            ep_cal = simulate(calibrated, evader(), START, params=params, seed=seed)
+            ep_true = simulate(truth, evader(), START, params=params, seed=seed, noise=REFERENCE_NOISE)
+            ep_cal = simulate(calibrated, evader(), START, params=params, seed=seed, noise=REFERENCE_NOISE)
             ep_fb = simulate(FeedbackPursuer(), evader(), START, params=params, seed=seed)
             fx, u0 = calibrated.intrinsics
             rows.append(

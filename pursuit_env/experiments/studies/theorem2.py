@@ -16,15 +16,16 @@ import numpy as np
 
 from policies.registry import SCRIPTED_EVADERS, make_evader
 from policies.visual import STATUS_OUT_OF_VIEW, VisualPursuer
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.experiments.arguments import command_parser, positive_int
-from pursuit_env.game.simulate import simulate
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import REFERENCE_NOISE
 
 
 def run(camera: str, evader: str, start: tuple[float, float], seed: int) -> tuple[bool, float, int]:
     """(captured, max |phi| in deg until capture, frames with no marker in view)."""
     vp = VisualPursuer(camera, aux_frames=100)
-    ep = simulate(vp, make_evader(evader), start, seed=seed, max_time=15.0)
+    ep = simulate(vp, make_evader(evader), start, seed=seed, max_time=15.0, noise=REFERENCE_NOISE)
     q = ep.reduced_state[:-1]
     phi = np.degrees(np.max(np.abs(np.arctan2(q[:, 0], q[:, 1]))))
     return ep.captured, float(phi), int(np.sum(ep.extras["pursuer"]["status"] == STATUS_OUT_OF_VIEW))

@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 
 from policies.learned import LearnedEvader, LearnedPursuer
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
-from pursuit_env.game.simulate import simulate
 from pursuit_env.game.value import game_value
 from pursuit_env.params import GameParams
 

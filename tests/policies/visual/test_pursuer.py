@@ -19,11 +19,13 @@ from policies.visual import (
     join_truth,
 )
 from pursuit_env.cameras import ImageNoise
-from pursuit_env.game.simulate import simulate
+from pursuit_env.envs.simulate import simulate
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import InitializationViews, VisualObservation
 from pursuit_env.vision.detection import detect_markers
 
 PARAMS = GameParams()
+N05 = ImageNoise(0.5)  # the reference image noise the world renders with
 AUX = 40  # auxiliary frames where the test is not about accuracy (the default 400 costs ~0.4 s per reset)
 CAMERAS = ("conventional", "omnidirectional")
 
@@ -31,6 +33,7 @@ CAMERAS = ("conventional", "omnidirectional")
 def _pursuer_after_one_frame(start: tuple[float, float]) -> tuple[VisualPursuer, np.ndarray]:
     vp = VisualPursuer("conventional", noise=None)
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     pose = np.array([0.0, 0.0, math.pi / 2])
     img = vp.sensor.render(pose, np.array(start), math.atan2(-start[1], -start[0]), None)
     vp.act(img)
@@ -63,44 +66,49 @@ def test_too_few_markers_uses_the_measured_bearing() -> None:
 def test_act_rejects_what_is_not_a_camera_image() -> None:
     vp = VisualPursuer("conventional", noise=None)
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     with pytest.raises(ValueError, match="uint8"):
         vp.act(np.array([1.07, 1.97]))
     with pytest.raises(ValueError, match="camera is 640x480"):
         vp.act(np.zeros((10, 10, 3), np.uint8))
 
 
-class RecordingSensor:
-    """Wraps the pursuer's sensor and keeps every image it rendered."""
-
-    def __init__(self, sensor: object) -> None:
-        self.sensor = sensor
-        self.images: list[np.ndarray] = []
-
-    def render(self, *args: object) -> np.ndarray:
-        img = self.sensor.render(*args)
-        self.images.append(img.copy())
-        return img
-
-
-def test_pursuer_sees_only_images_and_its_actions_are_a_function_of_them() -> None:
-    """No ground truth: act() only ever receives uint8 camera images, and replaying the recorded images to a
-    fresh pursuer with no simulator at all reproduces every wheel speed bit for bit."""
+def test_pursuer_sees_only_the_worlds_sensing_and_its_actions_are_a_function_of_it() -> None:
+    """No ground truth: act() only receives the world's VisualObservations (a uint8 camera frame and the
+    wheel encoders' reading) and reset only the world's initialization views; replaying the recorded views and
+    observations to a fresh pursuer with no simulator at all reproduces every wheel speed bit for bit."""
     vp = VisualPursuer("conventional", aux_frames=AUX)
     seen: list[object] = []
-    act = vp.act
+    init_frames: list[np.ndarray] = []
+    act, receive = vp.act, vp.receive_initialization
 
-    def spy(obs: object) -> np.ndarray:
+    def spy_act(obs: object) -> np.ndarray:
         seen.append(obs)
         return act(obs)
 
-    vp.act = spy  # type: ignore[method-assign]
-    sensor = RecordingSensor(vp.sensor)
-    ep = simulate(vp, OptimalEvader(), (1.07, 1.97), seed=3, sensor=sensor, max_time=1.0)
-    assert all(isinstance(o, np.ndarray) and o.dtype == np.uint8 and o.shape == (480, 640, 3) for o in seen)
-    assert len(seen) == len(ep.wheel_speeds) == len(sensor.images)
+    def spy_receive(views: InitializationViews) -> None:
+        take = views.frame
+
+        def record(pose: np.ndarray) -> np.ndarray:
+            img = take(pose)
+            init_frames.append(img.copy())
+            return img
+
+        views.frame = record  # type: ignore[method-assign]
+        receive(views)
+
+    vp.act, vp.receive_initialization = spy_act, spy_receive  # type: ignore[method-assign]
+    ep = simulate(vp, OptimalEvader(), (1.07, 1.97), seed=3, noise=ImageNoise(0.5), max_time=1.0)
+    assert all(isinstance(o, VisualObservation) for o in seen) and len(seen) == len(ep.wheel_speeds)
+    assert all(o.image.dtype == np.uint8 and o.image.shape == (480, 640, 3) for o in seen)
+    assert seen[0].odometry is None and all(o.odometry is not None for o in seen[1:])
+    assert len(init_frames) == 2 * AUX  # I1 and I2
+    frames = iter(init_frames)
+    views = InitializationViews(vp.camera, vp.pattern, AUX, render=lambda pose: next(frames))
     replay = VisualPursuer("conventional", aux_frames=AUX)
     replay.reset(ep.params, np.random.default_rng(3).spawn(3)[0], ep.dt)
-    u = np.array([replay.act(img) for img in sensor.images])
+    replay.receive_initialization(views)
+    u = np.array([replay.act(o) for o in seen])
     assert np.array_equal(u, ep.wheel_speeds)
     assert "true" not in ep.extras["pursuer"]  # the record holds estimates only; join_truth adds truth
     rec = join_truth(ep)
@@ -108,8 +116,12 @@ def test_pursuer_sees_only_images_and_its_actions_are_a_function_of_them() -> No
 
 
 def test_same_seed_same_game_bit_for_bit() -> None:
-    a = simulate(VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5)
-    b = simulate(VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5)
+    a = simulate(
+        VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5, noise=N05
+    )
+    b = simulate(
+        VisualPursuer("omni", aux_frames=AUX), UnpredictableEvader(), (1.5, 0.75), seed=5, max_time=0.5, noise=N05
+    )
     assert np.array_equal(a.wheel_speeds, b.wheel_speeds)
     assert np.array_equal(a.extras["pursuer"]["raw"], b.extras["pursuer"]["raw"], equal_nan=True)
 
@@ -148,7 +160,7 @@ def test_fixed_pursuer_of_the_evader_env_and_the_parallel_env() -> None:
 
 
 def max_bearing_until_capture(camera: str, evader: object, start: tuple[float, float], seed: int) -> float:
-    ep = simulate(VisualPursuer(camera, aux_frames=AUX), evader, start, seed=seed, max_time=10.0)
+    ep = simulate(VisualPursuer(camera, aux_frames=AUX), evader, start, seed=seed, max_time=10.0, noise=N05)
     assert ep.captured
     q = ep.reduced_state[:-1]
     return float(np.max(np.abs(np.arctan2(q[:, 0], q[:, 1]))))
@@ -182,9 +194,11 @@ SEC6 = [
 def test_boundary_layer_scales_with_the_bearing_noise_and_is_validated() -> None:
     vp = VisualPursuer("conventional", aux_frames=AUX)
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     assert vp._boundary_layer_rad == pytest.approx(0.3 * 0.5 / vp.camera.fx)
     quiet = VisualPursuer("conventional", noise=None, boundary_layer=0.0)
     quiet.reset(PARAMS, np.random.default_rng(0), 0.01)
+    quiet.initialize_standalone()
     assert quiet._boundary_layer_rad == 0.0
     for bad in (-0.1, math.nan, True, "wide"):
         with pytest.raises(ValueError, match="boundary_layer"):
@@ -204,7 +218,9 @@ def test_regret_against_the_optimal_evader_is_within_the_discretization_error(ca
     for layer in (0.0, 0.3):
         regret[layer] = []
         for i, s in enumerate(starts, start=4):
-            ep = simulate(VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), tuple(s), seed=1000 * i)
+            ep = simulate(
+                VisualPursuer(camera, boundary_layer=layer), OptimalEvader(), tuple(s), seed=1000 * i, noise=N05
+            )
             assert ep.captured
             regret[layer].append(ep.capture_time - float(game_value(*s, PARAMS)))
     assert max(regret[0.3]) < 2 * 0.01
@@ -214,7 +230,7 @@ def test_regret_against_the_optimal_evader_is_within_the_discretization_error(ca
 @pytest.mark.slow
 def test_sec62_conventional_vs_optimal_matches_the_feedback_pursuer() -> None:
     ref = simulate(FeedbackPursuer(), OptimalEvader(), (1.07, 1.97), seed=0)
-    ep = simulate(VisualPursuer("conventional"), OptimalEvader(), (1.07, 1.97), seed=0)
+    ep = simulate(VisualPursuer("conventional"), OptimalEvader(), (1.07, 1.97), seed=0, noise=N05)
     assert ep.captured and abs(ep.capture_time / ref.capture_time - 1) < 0.02
 
 
@@ -225,5 +241,5 @@ def test_sec62_conventional_vs_optimal_matches_the_feedback_pursuer() -> None:
 def test_sec6_games_from_images(camera: str, start: tuple, evader: type, noise: float, seed: int) -> None:
     ref = simulate(FeedbackPursuer(), evader(), start, seed=seed)
     vp = VisualPursuer(camera, noise=ImageNoise(noise) if noise else None)
-    ep = simulate(vp, evader(), start, seed=seed)
+    ep = simulate(vp, evader(), start, seed=seed, noise=vp.sensor.noise)
     assert ep.captured and abs(ep.capture_time / ref.capture_time - 1) < 0.02

@@ -74,6 +74,7 @@ def test_noise_free_images_are_limited_by_the_renderer_only(camera: str) -> None
     rng = np.random.default_rng(2)
     vp = VisualPursuer(camera, noise=None, filter=None)
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     rel = []
     for _ in range(30):
         pose, evader, psi = random_scene(rng, camera)
@@ -89,6 +90,7 @@ def test_degenerate_tensor_triggers_the_drive_straight_fallback() -> None:
     degenerate (E > threshold): drive straight at +Vp."""
     vp = VisualPursuer("conventional", "svd", noise=None, filter=None)
     vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    vp.initialize_standalone()
     img = vp.sensor.render(aux_camera_pose(vp.d_e, 0.0), np.zeros(2), math.pi / 2, None)
     res = vp.estimator.estimate(vp.points_1d(detect_markers(img, vp.detector)))
     assert not res.ok and res.degenerate and res.transfer_error > vp.estimator.e_threshold
@@ -104,6 +106,7 @@ def test_current_view_equal_to_an_auxiliary_view_drives_straight_with_either_est
     for estimator in ("constrained", "svd"):
         vp = VisualPursuer("conventional", estimator, noise=ImageNoise(0.5), aux_frames=AUX)
         vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+        vp.initialize_standalone()
         img = vp.sensor.render(aux_camera_pose(d, 0.0), np.zeros(2), math.pi / 2, np.random.default_rng(1))
         assert np.array_equal(vp.act(img), [PARAMS.v_pursuer, PARAMS.v_pursuer])
         assert vp.episode_record()["status"][0] == STATUS_DEGENERATE
