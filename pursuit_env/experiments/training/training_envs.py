@@ -14,6 +14,7 @@ from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
 from pursuit_env.experiments.training.sb3_vec_env import NativeVecEnv, _EvaderVec, _PursuerVec
 from pursuit_env.experiments.training.starts import StartPool
+from pursuit_env.sensing import REFERENCE_NOISE
 
 
 def native_vector_possible(cfg: TrainConfig) -> bool:
@@ -47,7 +48,9 @@ def make_single_env(
         shaping=cfg.shaping,
     )
     if cfg.role == "evader":
-        env: gym.Env = EvaderEnv(pursuer=build_pursuer(cfg.opponent, plan_cache, cfg.trust_model), **common)
+        # a visual opponent sees the world's frames with the reference 0.5 px noise
+        pursuer = build_pursuer(cfg.opponent, plan_cache, cfg.trust_model)
+        env: gym.Env = EvaderEnv(pursuer=pursuer, noise=REFERENCE_NOISE, **common)
     else:
         env = PursuerEnv(evader=build_evader(cfg.opponent, cfg.trust_model), pursuer_obs="state", **common)
     return StartPool(env, pool, seed) if pool is not None else env

@@ -243,3 +243,21 @@ def test_sec6_games_from_images(camera: str, start: tuple, evader: type, noise: 
     vp = VisualPursuer(camera, noise=ImageNoise(noise) if noise else None)
     ep = simulate(vp, evader(), start, seed=seed, noise=vp.sensor.noise)
     assert ep.captured and abs(ep.capture_time / ref.capture_time - 1) < 0.02
+
+
+def test_theorem2_with_the_bodys_extent_counts_the_markers_in_view() -> None:
+    """Theorem 2 keeps the centre's bearing inside the half-FOV; the markers spread R around it. Frame by frame,
+    wherever half-FOV - |phi| >= asin(R / r) all 9 markers are in the image, and the count the geometry gives
+    is the count of markers the pursuer could detect."""
+    from pursuit_env.experiments.studies.theorem2 import all_markers_condition, markers_in_view
+
+    vp = VisualPursuer("conventional", aux_frames=AUX)
+    ep = simulate(vp, StraightLineEvader(0.0), (2.2, 1.3), seed=0, max_time=10.0, noise=N05)
+    assert ep.captured
+    counts = markers_in_view(ep, vp.camera, vp.pattern)
+    ok = all_markers_condition(ep, vp.camera, vp.pattern)
+    assert ok.any() and np.all(counts[ok] == 9)
+    q = ep.reduced_state[:-1]
+    assert np.max(np.abs(np.arctan2(q[:, 0], q[:, 1]))) < vp.camera.half_fov  # Theorem 2: the centre stays in
+    detected = ep.extras["pursuer"]["n_visible"]
+    assert np.all(detected <= counts) and counts.min() >= vp.estimator.min_points
