@@ -14,6 +14,7 @@ from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
 from pursuit_env.game.value import game_value
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import REFERENCE_NOISE
 
 # --- evaluation -------------------------------------------------------------------------------------------------
 
@@ -33,7 +34,9 @@ def evaluate(
     out = []
     for i, (start, value) in enumerate(zip(starts, values, strict=True)):
         pursuer, evader = make_pair()
-        ep = simulate(pursuer, evader, start, params=params, dt=dt, max_time=max_time, seed=seed + i)
+        ep = simulate(
+            pursuer, evader, start, params=params, dt=dt, max_time=max_time, seed=seed + i, noise=REFERENCE_NOISE
+        )
         tc = float(ep.capture_time) if ep.captured else math.nan
         out.append(
             {
