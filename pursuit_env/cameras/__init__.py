@@ -1,6 +1,13 @@
 """Pursuer cameras, the evader's marker pattern and synthetic images of it (Sec. 4, Fig. 3)."""
 
-from pursuit_env.cameras.markers import MarkerPattern
+from pursuit_env.cameras.body import (
+    BodySurface,
+    ConvexPrism,
+    camera_center_world,
+    visibility_statistics,
+    visible_points,
+)
+from pursuit_env.cameras.markers import MAX_TARGETS, RECOMMENDED_TARGETS, MarkerPattern
 from pursuit_env.cameras.models import (
     CAMERA_PRESETS,
     DEFAULT_HALF_FOV,
@@ -17,6 +24,9 @@ from pursuit_env.cameras.render import ImageNoise, MarkerSensor, render_markers
 
 __all__ = [
     "CAMERA_PRESETS",
+    "MAX_TARGETS",
+    "BodySurface",
+    "ConvexPrism",
     "DEFAULT_HALF_FOV",
     "NARROW_HALF_FOV",
     "Camera",
@@ -25,9 +35,13 @@ __all__ = [
     "MarkerPattern",
     "MarkerSensor",
     "OmnidirectionalCamera",
+    "RECOMMENDED_TARGETS",
     "PinholeCamera",
+    "camera_center_world",
     "make_camera",
     "observe",
     "render_markers",
+    "visibility_statistics",
+    "visible_points",
     "world_to_heading_frame",
 ]

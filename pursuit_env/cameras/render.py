@@ -74,13 +74,16 @@ def render_markers(
     noise: ImageNoise | None = None,
     rng: np.random.Generator | None = None,
     out: np.ndarray | None = None,
+    visible: np.ndarray | None = None,
 ) -> np.ndarray:
     """Render the markers seen by `camera` on a pursuer at (xp, yp, theta): a uint8 (H, W, 3) BGR image.
 
     The evader is at `evader_position` (xe, ye) with body heading `evader_heading` (psi_b). With `noise`,
     the rng draws, in this order and for every marker whether visible or not, N x 2 centre offsets
     (if pixel_std > 0) and N uniforms for the drops (if drop_probability > 0), so the same seed gives the
-    same image bit for bit. A fresh array is returned unless `out` (overwritten) is given.
+    same image bit for bit. A fresh array is returned unless `out` (overwritten) is given. `visible`, a
+    boolean mask (N,), draws only those markers (ANDed with the in-image mask; e.g. the self-occlusion mask
+    `pattern.visible_markers(...)`); None draws every marker in the image.
     """
     H, W = camera.height, camera.width
     if out is None:
@@ -89,7 +92,7 @@ def render_markers(
         _check_frame(out, H, W)
         out.fill(BACKGROUND)
         img = out
-    _draw_markers(img, camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng)
+    _draw_markers(img, camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng, visible)
     return img
 
 
@@ -123,6 +126,7 @@ class FrameBuffer:
         *,
         noise: ImageNoise | None = None,
         rng: np.random.Generator | None = None,
+        visible: np.ndarray | None = None,
     ) -> np.ndarray:
         """``render_markers`` into the buffer; returns the buffer."""
         if self._box is not None:
@@ -130,7 +134,7 @@ class FrameBuffer:
             self.image[y0:y1, x0:x1] = BACKGROUND
             self._box = None
         self._box = _draw_markers(
-            self.image, self.camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng
+            self.image, self.camera, pattern, pursuer_pose, evader_position, evader_heading, noise, rng, visible
         )
         return self.image
 
@@ -144,6 +148,7 @@ def _draw_markers(
     evader_heading: float,
     noise: ImageNoise | None,
     rng: np.random.Generator | None,
+    visible: np.ndarray | None = None,
 ) -> tuple[int, int, int, int] | None:
     """Draw the markers on a background image; the pixel box (x0, y0, x1, y1) it may have touched, or None."""
     H, W = camera.height, camera.width
@@ -153,7 +158,16 @@ def _draw_markers(
     Me, te = pattern.world_transform(float(evader_position[0]), float(evader_position[1]), float(evader_heading))
     Mc, tc = camera.camera_frame_transform(pursuer_pose)
     Pc = pattern.body_points @ (Me @ Mc) + (te @ Mc + tc)
-    pixels, visible = camera.project(Pc)
+    pixels, in_image = camera.project(Pc)
+    if visible is None:
+        visible = in_image
+    else:  # the caller's mask (e.g. self-occlusion), one per marker
+        mask = np.asarray(visible)
+        if mask.dtype != np.bool_ or mask.shape != (len(Pc),):
+            raise ValueError(
+                f"visible must be a boolean mask of shape ({len(Pc)},) (one per marker), got {mask.dtype} {mask.shape}"
+            )
+        visible = in_image & mask
     radii = marker_radii_px(camera, pattern, Pc)
 
     blur = 0.0

@@ -20,6 +20,8 @@ from pursuit_env.cameras.markers import MarkerPattern
 from pursuit_env.cameras.models import Camera
 from pursuit_env.cameras.render import MAX_RADIUS_PX
 
+HUE_TOLERANCE_FRACTION = 0.3
+"""`MarkerDetector.from_pattern`'s hue tolerance as a fraction of the pattern's hue spacing (12 / 40)."""
 _GATE_FACTOR = 1.3  # gate radius = 1.3 * effective radius + 1.5 px: a disc's anti-aliased rim, a blob's tail
 
 
@@ -38,6 +40,10 @@ class MarkerDetector:
         hue_tolerance: largest hue difference (deg) between a pixel and its marker's colour.
         min_weight: smallest summed V of a marker's pixels for it to count as detected (about 3 full px).
         gate_radius: cap (px) on the radius around a marker's core within which its pixels count.
+        robust_seed: seed each marker's gate at the weighted median of its bright pixels instead of the mean
+            of its brightest ones. Needed for dense palettes (several targets, `from_pattern` sets it), where
+            a bright blend of two discs can take a third marker's hue; off by default, the single target's
+            40 deg spacing leaves blends between the classes.
     """
 
     colors: tuple[tuple[int, int, int], ...] = field(default_factory=_default_colors)
@@ -46,6 +52,7 @@ class MarkerDetector:
     hue_tolerance: float = 12.0
     min_weight: float = 3.0 * 255.0
     gate_radius: float = MAX_RADIUS_PX + 4.0
+    robust_seed: bool = False
 
     def __post_init__(self) -> None:
         cols = np.asarray(self.colors)
@@ -67,6 +74,8 @@ class MarkerDetector:
                 f"MarkerDetector.min_weight and gate_radius must be positive, "
                 f"got {self.min_weight!r}, {self.gate_radius!r}"
             )
+        if not isinstance(self.robust_seed, (bool, np.bool_)):
+            raise ValueError(f"MarkerDetector.robust_seed must be a bool, got {self.robust_seed!r}")
         hues = self.hues
         d = np.abs((hues[:, None] - hues[None, :] + 180.0) % 360.0 - 180.0)
         np.fill_diagonal(d, 360.0)
@@ -74,8 +83,16 @@ class MarkerDetector:
             raise ValueError("MarkerDetector.colors have hues closer than 2*hue_tolerance: ambiguous")
 
     @classmethod
-    def from_pattern(cls, pattern: MarkerPattern, **kwargs: float) -> MarkerDetector:
-        """Detector for the colours of `pattern`."""
+    def from_pattern(cls, pattern: MarkerPattern, **kwargs: float | bool) -> MarkerDetector:
+        """Detector for the colours of `pattern` (every marker of every target, in marker order).
+
+        Unless given, `hue_tolerance` is ``min(12, HUE_TOLERANCE_FRACTION x pattern.hue_spacing)``: 12 deg for
+        the single target (40 deg apart), 6 / 4 / 3 deg for 2 / 3 / 4 copies (20 / 13.3 / 10 deg apart;
+        docs/occlusion.md), under half the spacing even after cv2 rounds the hues to 1.4 deg steps; and
+        `robust_seed` is on for several targets."""
+        if "hue_tolerance" not in kwargs:
+            kwargs["hue_tolerance"] = min(12.0, HUE_TOLERANCE_FRACTION * pattern.hue_spacing)
+        kwargs.setdefault("robust_seed", pattern.targets > 1)
         return cls(colors=pattern.color_tuples, **kwargs)
 
     @property
@@ -134,11 +151,19 @@ def _detect_region(
     peak = np.zeros(K)
     np.maximum.at(peak, label, w)
     core = w == peak[label]
-    lc = label[core]
-    n_core = np.bincount(lc, minlength=K)
-    n_core[n_core == 0] = 1
-    sx = np.bincount(lc, x[core], K) / n_core
-    sy = np.bincount(lc, y[core], K) / n_core
+    if detector.robust_seed:
+        # Dense palettes: a blend of two discs that share a full channel (e.g. hues 60 and 120 deg) is as
+        # bright as a core and can carry a third marker's hue; the weighted median of the pixels of at least
+        # half the peak value lies in the disc (the larger set) wherever such a streak is.
+        bright = w >= 0.5 * peak[label]
+        sx = _weighted_median(label[bright], w[bright], x[bright], K)
+        sy = _weighted_median(label[bright], w[bright], y[bright], K)
+    else:
+        lc = label[core]
+        n_core = np.bincount(lc, minlength=K)
+        n_core[n_core == 0] = 1
+        sx = np.bincount(lc, x[core], K) / n_core
+        sy = np.bincount(lc, y[core], K) / n_core
     # Effective radius sqrt(W/(pi*peak)): r for a flat disc, sqrt(2)*sigma for a Gaussian blob.
     peak[peak == 0] = 1.0
     W = np.bincount(label, w, K)
@@ -153,6 +178,19 @@ def _detect_region(
     out[:, 0] = np.bincount(label, w * x, K) / W1
     out[:, 1] = np.bincount(label, w * y, K) / W1
     return out, np.where(found, W, 0.0)
+
+
+def _weighted_median(label: np.ndarray, w: np.ndarray, v: np.ndarray, K: int) -> np.ndarray:
+    """Per label (K,), the weighted median of the values v (the lower one at a tie; 0 for labels absent)."""
+    order = np.lexsort((v, label))
+    lab, cum, vs = label[order], np.cumsum(w[order]), v[order]
+    if lab.size == 0:
+        return np.zeros(K)
+    start = np.searchsorted(lab, np.arange(K))
+    total = np.bincount(lab, w[order], K)
+    before = np.concatenate(([0.0], cum))[start]
+    idx = np.minimum(np.searchsorted(cum, before + 0.5 * total), lab.size - 1)
+    return np.where(total > 0, vs[idx], 0.0)
 
 
 def _content_box(image: np.ndarray) -> tuple[int, int, int, int] | None:
