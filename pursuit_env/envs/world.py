@@ -135,10 +135,11 @@ class PursuitWorld(Game):
         self.max_steps = value
 
     def sensing_pattern(self) -> MarkerPattern:
-        """The marker pattern the sensing asks for: the paper's single target, or copies around the body."""
+        """The marker pattern the sensing asks for: the paper's single target, or ``targets`` copies around a body
+        as wide as the paper's target (`MarkerPattern.ring`; docs/occlusion.md)."""
         if self.sensing.targets == 1:
             return MarkerPattern()
-        return MarkerPattern.ring(self.sensing.targets)
+        return MarkerPattern.ring(self.sensing.targets, body_radius=MarkerPattern().body_radius)
 
     # -- spaces
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from pursuit_env.cameras import ImageNoise
+from pursuit_env.cameras.markers import RECOMMENDED_TARGETS
 from pursuit_env.params import real_number
 
 SENSING_PRESETS = ("ideal", "paper", "realistic")
@@ -78,8 +79,10 @@ class Sensing:
         exact_features: hand the pursuer the exact pixel projections of the visible markers as well (the paper's
             point features), next to the image.
         occlusion: markers hidden by the evader's own body are not drawn (`pursuit_env.cameras.body`).
-        targets: copies of the marker target placed symmetrically around the body (Sec. 5's remedy);
-            1 = the paper's single target.
+        targets: copies of the marker target placed symmetrically around the body (Sec. 5's remedy), within
+            the paper's target's width (`MarkerPattern.ring`); 1 = the paper's single target. The realistic
+            preset's 4 was chosen by measurement (docs/occlusion.md: the most views with >= 7 markers of one target
+            among the layouts that always show >= 4).
         scene: draw a textured floor and background with distractors, under changing illumination
             (`pursuit_env.cameras.scene`), instead of markers on black.
         distortion: the conventional camera's radial distortion (k1, k2); its model is known to the pursuer.
@@ -159,7 +162,7 @@ REALISTIC = Sensing(
     noise=REFERENCE_NOISE,
     aux_frames=30,
     occlusion=True,
-    targets=1,
+    targets=RECOMMENDED_TARGETS,
     scene=True,
     distortion=(-0.05, 0.0),
     motion_blur=True,
