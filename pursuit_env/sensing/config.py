@@ -26,7 +26,6 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from pursuit_env.cameras import ImageNoise
-from pursuit_env.cameras.markers import RECOMMENDED_TARGETS
 from pursuit_env.params import real_number
 
 SENSING_PRESETS = ("ideal", "paper", "realistic")
@@ -80,9 +79,11 @@ class Sensing:
             point features), next to the image.
         occlusion: markers hidden by the evader's own body are not drawn (`pursuit_env.cameras.body`).
         targets: copies of the marker target placed symmetrically around the body (Sec. 5's remedy), within
-            the paper's target's width (`MarkerPattern.ring`); 1 = the paper's single target. The realistic
-            preset's 4 was chosen by measurement (docs/occlusion.md: the most views with >= 7 markers of one target
-            among the layouts that always show >= 4).
+            the paper's target's width (`MarkerPattern.ring`); 1 = the paper's single target. The number of
+            copies measured best is 4 (`MarkerPattern.recommended_ring`, docs/occlusion.md: the most views with >= 7
+            markers of one target among the layouts that always show >= 4); the realistic preset keeps the
+            paper's single target, occluded by its own body, since today's visual pursuer estimates from one
+            target (a pursuer that uses several is the next issue's).
         scene: draw a textured floor and background with distractors, under changing illumination
             (`pursuit_env.cameras.scene`), instead of markers on black.
         distortion: the conventional camera's radial distortion (k1, k2); its model is known to the pursuer.
@@ -162,7 +163,7 @@ REALISTIC = Sensing(
     noise=REFERENCE_NOISE,
     aux_frames=30,
     occlusion=True,
-    targets=RECOMMENDED_TARGETS,
+    targets=1,
     scene=True,
     distortion=(-0.05, 0.0),
     motion_blur=True,
