@@ -170,6 +170,15 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         """Algorithm 1, steps 1-5, with the world's camera: the auxiliary views I1, I2 (and the calibration views
         when self-calibrating) taken from ``views``; unless self-calibrating, the pursuer is given its camera's
         model (``views.camera``: the intrinsics of a calibrated robot, its radial distortion included)."""
+        if views.pattern != self.pattern:
+            if views.pattern.targets != 1:
+                raise ValueError(
+                    f"VisualPursuer estimates from one target; the world's evader carries {views.pattern.targets} "
+                    "copies (MarkerPattern.ring): use a single-target sensing (Sensing.preset(..., targets=1))"
+                )
+            self.pattern = views.pattern  # the evader's markers as the world has them
+            self.detector = MarkerDetector.from_pattern(self.pattern)
+            self.tracker = MarkerTracker(self.detector)
         if not self.self_calibrate:
             if isinstance(views.camera, PinholeCamera) != self.conventional:
                 raise ValueError(
