@@ -1,4 +1,9 @@
-"""Registers the envs with Gymnasium (`PursuitEvasion/...-v0`) and PettingZoo's registry; idempotent.
+"""Registers the envs with Gymnasium (`PursuitEvasion/...-v0`, `-v1`) and PettingZoo's registry; idempotent.
+
+The v0 ids are the ideal world with the evader's body turning with its mode, kept as they were. The v1 ids are
+the sensing world's game (issue 14): ``sensing="realistic"`` and ``evader_body="controlled"`` (the evader's
+action gains a body turn rate), and the evader's default opponent is the visual pursuer (the conventional
+camera, Algorithm 1 with the world's images), so that a learned evader can try to blind it.
 
 Part of the composition root: the entry points here resolve the fixed opponent's name (``pursuer="feedback"``,
 ``evader="model:PATH"``, ...) with `policies.registry` and hand the policy object to the core env.
@@ -13,6 +18,11 @@ import gymnasium
 NAMESPACE = "PursuitEvasion"
 PARALLEL_ID = f"{NAMESPACE}/PursuitEvasion-v0"
 """PettingZoo id of the two-player game (both `pettingzoo.make("parallel", ...)` and `("aec", ...)`)."""
+PARALLEL_V1_ID = f"{NAMESPACE}/PursuitEvasion-v1"
+"""PettingZoo id of the sensing world's game: realistic sensing, the evader's body controlled."""
+
+SENSING_WORLD = {"sensing": "realistic", "evader_body": "controlled"}
+"""What the v1 ids add to the v0 defaults."""
 
 _HERE = "pursuit_env.registration"
 
@@ -35,8 +45,13 @@ GYMNASIUM_IDS = {
         entry_point=f"{_HERE}:make_pursuer_env",
         kwargs={"pursuer_obs": "bearings"},
     ),
+    f"{NAMESPACE}/Evader-v1": dict(
+        entry_point=f"{_HERE}:make_evader_env",
+        kwargs={"pursuer": "visual-conventional", **SENSING_WORLD},
+    ),
 }
-"""Gymnasium ids: the evader vs FeedbackPursuer, the pursuer (state / image / bearings obs) vs RandomEvader."""
+"""Gymnasium ids: v0, the evader vs FeedbackPursuer, the pursuer (state / image / bearings obs) vs RandomEvader;
+v1, the evader (with its body's turn rate) vs the visual pursuer in the realistic world."""
 
 
 def _named(policy: Any, make: Any) -> Any:
@@ -75,6 +90,20 @@ def make_pursuer_vector_env(num_envs: int = 1, evader: Any = "random", **kwargs:
     return PursuerVectorEnv(num_envs, _named(evader, make_batch_evader), **kwargs)
 
 
+def parallel_env_v1(**kwargs: Any) -> Any:
+    """PursuitEvasion-v1: the parallel env with `SENSING_WORLD`'s defaults (any keyword still overrides)."""
+    from pursuit_env.envs import parallel_env
+
+    return parallel_env(**{**SENSING_WORLD, **kwargs})
+
+
+def env_v1(**kwargs: Any) -> Any:
+    """PursuitEvasion-v1 as an AEC env (PettingZoo's ``parallel_to_aec`` of `parallel_env_v1`)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env_v1(**kwargs))
+
+
 def register_envs() -> None:
     """Register every id above with Gymnasium and the game with PettingZoo, once (safe to call again)."""
     for env_id, spec in GYMNASIUM_IDS.items():
@@ -85,7 +114,11 @@ def register_envs() -> None:
     except ImportError:  # pragma: no cover - pettingzoo is a dependency
         return
     registries = {"parallel": pettingzoo.parallel_registry, "aec": pettingzoo.aec_registry}
-    entry = {"parallel": "pursuit_env.envs:parallel_env", "aec": "pursuit_env.envs:env"}
-    for kind, registry in registries.items():
-        if PARALLEL_ID not in registry:
-            pettingzoo.register(kind, PARALLEL_ID, entry_point=entry[kind])
+    entries = {
+        PARALLEL_ID: {"parallel": "pursuit_env.envs:parallel_env", "aec": "pursuit_env.envs:env"},
+        PARALLEL_V1_ID: {"parallel": f"{_HERE}:parallel_env_v1", "aec": f"{_HERE}:env_v1"},
+    }
+    for env_id, entry in entries.items():
+        for kind, registry in registries.items():
+            if env_id not in registry:
+                pettingzoo.register(kind, env_id, entry_point=entry[kind])

@@ -29,7 +29,7 @@ from pursuit_env.experiments.arguments import (
     pursuer_spec,
 )
 from pursuit_env.params import GameParams
-from pursuit_env.sensing import REFERENCE_NOISE
+from pursuit_env.sensing import REFERENCE_NOISE, SENSING_PRESETS, Sensing
 
 DEFAULT_PURSUERS = ("feedback", "visual-conventional", "visual-omni", "open-loop", "pure-pursuit")
 DEFAULT_EVADERS = SCRIPTED_EVADERS
@@ -49,6 +49,8 @@ class GameTask:
     params: GameParams
     trust_model: bool = False
     """Let ``model:PATH`` load SB3's own zip (runs code from the file; `policies.registry.make_pursuer`)."""
+    sensing: str = "ideal"
+    """The world's sensing preset (`pursuit_env.sensing`); the ideal world adds the reference 0.5 px noise."""
 
 
 def league_starts(n: int, seed: int, r_min: float = 1.05, r_max: float = 5.0, half_angle: float = np.pi) -> np.ndarray:
@@ -91,17 +93,21 @@ def league_tasks(
     max_time: float,
     params: GameParams,
     trust_model: bool = False,
+    sensing: str = "ideal",
 ) -> list[GameTask]:
     """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
     randomness from the same start. ``starts`` is an array, or a function of the pursuer's spec returning
-    one (so that camera pursuers get starts in view). ``trust_model``: see `GameTask`."""
+    one (so that camera pursuers get starts in view). ``trust_model``, ``sensing``: see `GameTask`."""
+    Sensing.of(sensing)  # a bad preset name fails here, before any game is played
     tasks = []
     for p in pursuers:
         ps = starts(p) if callable(starts) else starts
         for e in evaders:
             for i, s in enumerate(ps):
                 start = (float(s[0]), float(s[1]))
-                tasks.append(GameTask(p, e, i, start, seed + 1000 * i, dt, max_time, params, trust_model))
+                tasks.append(
+                    GameTask(p, e, i, start, seed + 1000 * i, dt, max_time, params, trust_model, sensing)
+                )
     return tasks
 
 
@@ -121,7 +127,10 @@ def play_task(task: GameTask) -> dict:
         dt=task.dt,
         max_time=task.max_time,
         seed=task.seed,
-        noise=REFERENCE_NOISE,  # the visual pursuers' reference 0.5 px (the state pursuers see no images)
+        sensing=task.sensing,
+        # the ideal world's visual pursuers are benchmarked under the reference 0.5 px; the other presets
+        # carry their own noise model
+        noise=REFERENCE_NOISE if task.sensing == "ideal" else None,
     )
     value = float(game_value(*task.start, task.params))
     return {
@@ -270,7 +279,10 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
 
 
 def meta_line(meta: dict) -> str:
+    sensing = meta.get("sensing", "ideal")
+    world = "the ideal world with the reference 0.5 px image noise" if sensing == "ideal" else f"the {sensing} world"
     return (
+        f"Sensing: {world} (docs/sensing.md). "
         f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, "
         "all angles; "
         "the forward conventional camera's pursuer starts within 90 % of its half-FOV, Theorem 2's premise), "
@@ -294,6 +306,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--trust-model",
         action="store_true",
         help="let the models load from SB3's own .zip where there is no safe export; runs code from the file",
+    )
+    parser.add_argument(
+        "--sensing",
+        choices=SENSING_PRESETS,
+        default="ideal",
+        help="the world's sensing preset (ideal: with the reference 0.5 px noise; docs/sensing.md)",
     )
     parser.add_argument("--starts", type=positive_int, default=40, help="starts per pursuer (seeded)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and of every game")
@@ -328,6 +346,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         max_time=args.max_time,
         params=params,
         trust_model=args.trust_model,
+        sensing=args.sensing,
     )
     t0 = time.perf_counter()
     if args.backend == "ray":
@@ -349,6 +368,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "backend": args.backend,
         "wall_s": elapsed,
         "games": len(tasks),
+        "sensing": args.sensing,
     }
     paths = write_outputs(args.out, rows, summary, meta)
     print(markdown_table(summary))

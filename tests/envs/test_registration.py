@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import pursuit_env
 from pursuit_env.envs import PursuitEvasionEnv
 from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
-from pursuit_env.registration import GYMNASIUM_IDS, PARALLEL_ID, register_envs
+from pursuit_env.registration import GYMNASIUM_IDS, PARALLEL_ID, PARALLEL_V1_ID, register_envs
 
 
 @pytest.mark.parametrize("env_id", sorted(GYMNASIUM_IDS))
@@ -68,6 +68,28 @@ def test_pettingzoo_registry() -> None:
         aec.step(None if term or trunc else aec.action_space(agent).sample())
         n += 1
     assert n == 2 * 3 + 2  # 3 cycles, then each agent's final dead step
+
+
+def test_the_v1_ids_are_the_sensing_world_and_v0_is_kept() -> None:
+    v1 = gym.make("PursuitEvasion/Evader-v1").unwrapped
+    assert v1.action_space.shape == (3,) and v1.observation_space.shape == (11,)
+    assert v1.world.sensing.name == "realistic" and v1.pursuer.__class__.__name__ == "VisualPursuer"
+    v0 = gym.make("PursuitEvasion/Evader-v0").unwrapped
+    assert v0.action_space.shape == (2,) and v0.world.sensing.name == "ideal"
+    par = pettingzoo.make("parallel", PARALLEL_V1_ID)
+    assert par.world.sensing.name == "realistic" and par.action_space("evader_0").shape == (3,)
+    assert par.observation_space("pursuer_0").shape == (480, 640, 3)
+    assert pettingzoo.make("parallel", PARALLEL_V1_ID, sensing="paper").world.sensing.name == "paper"
+
+
+def test_official_checkers_on_the_v1_pettingzoo_id() -> None:
+    from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        parallel_api_test(pettingzoo.make("parallel", PARALLEL_V1_ID, max_cycles=40), num_cycles=40)
+        api_test(pettingzoo.make("aec", PARALLEL_V1_ID, max_cycles=20), num_cycles=20)
+        parallel_seed_test(lambda: pettingzoo.make("parallel", PARALLEL_V1_ID, max_cycles=20), num_cycles=20)
 
 
 def test_package_exports() -> None:

@@ -139,3 +139,52 @@ def test_a_scripted_evader_turns_a_controlled_body_with_a_third_component() -> N
     )
     turn = np.diff(ep.evader_heading)
     assert np.allclose(turn, MAX_BODY_RATE * np.diff(ep.time))
+
+
+EVERY_OPTION = Sensing.preset("realistic", latency_frames=2, frame_drop_probability=0.2, aux_frames=3)
+
+
+def test_same_seed_same_episode_bit_for_bit_with_every_option_on() -> None:
+    """The realistic world (scene, occlusion, distortion, blur, noise, latency, drops, slip) replays exactly."""
+
+    def env_run() -> list:
+        env = parallel_env(pursuer_obs="image", evader_body="controlled", sensing=EVERY_OPTION, max_time=0.3)
+        rng = np.random.default_rng(5)
+        obs, info = env.reset(seed=11)
+        out = [obs[P], obs[E]]
+        while env.agents:
+            a = {P: rng.uniform(-1, 1, 2).astype(np.float32), E: rng.uniform(-1, 1, 3).astype(np.float32)}
+            obs, rew, term, trunc, info = env.step(a)
+            out += [obs[P], obs[E], np.array([rew[P], rew[E]]), np.array(env.world.pose)]
+        return out
+
+    first, second = env_run(), env_run()
+    assert len(first) == len(second) > 20
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+    def sim_run():
+        return simulate(
+            VisualPursuer("conventional", aux_frames=3),
+            OptimalEvader(),
+            (1.07, 1.97),
+            seed=4,
+            sensing=EVERY_OPTION,
+            evader_body="controlled",
+            max_time=0.4,
+        )
+
+    e1, e2 = sim_run(), sim_run()
+    for name in ("time", "pursuer_pose", "evader_position", "evader_heading", "distance"):
+        np.testing.assert_array_equal(getattr(e1, name), getattr(e2, name))
+    np.testing.assert_array_equal(e1.extras["pursuer"]["raw"], e2.extras["pursuer"]["raw"])
+    other = simulate(
+        VisualPursuer("conventional", aux_frames=3),
+        OptimalEvader(),
+        (1.07, 1.97),
+        seed=5,
+        sensing=EVERY_OPTION,
+        evader_body="controlled",
+        max_time=0.4,
+    )
+    assert not np.array_equal(other.extras["pursuer"]["raw"], e1.extras["pursuer"]["raw"])
