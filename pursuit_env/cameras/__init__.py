@@ -5,6 +5,7 @@ from pursuit_env.cameras.models import (
     CAMERA_PRESETS,
     DEFAULT_HALF_FOV,
     NARROW_HALF_FOV,
+    REALISTIC_DISTORTION,
     Camera,
     CameraObservation,
     OmnidirectionalCamera,
@@ -14,11 +15,13 @@ from pursuit_env.cameras.models import (
     world_to_heading_frame,
 )
 from pursuit_env.cameras.render import ImageNoise, MarkerSensor, render_markers
+from pursuit_env.cameras.scene import SceneConfig, SceneRenderer, realistic_camera
 
 __all__ = [
     "CAMERA_PRESETS",
     "DEFAULT_HALF_FOV",
     "NARROW_HALF_FOV",
+    "REALISTIC_DISTORTION",
     "Camera",
     "CameraObservation",
     "ImageNoise",
@@ -26,8 +29,11 @@ __all__ = [
     "MarkerSensor",
     "OmnidirectionalCamera",
     "PinholeCamera",
+    "SceneConfig",
+    "SceneRenderer",
     "make_camera",
     "observe",
+    "realistic_camera",
     "render_markers",
     "world_to_heading_frame",
 ]

@@ -9,7 +9,8 @@ heading, positive to the camera's right (same sense as the reduced-space phi of 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -21,6 +22,12 @@ NARROW_HALF_FOV = math.radians(40.0)
 DEFAULT_CAMERA_HEIGHT = 0.5
 OMNI_CAMERA_HEIGHT = 0.42
 """Camera height above the ground (m); the default marker pattern is centred at the same height."""
+REALISTIC_DISTORTION = (-0.01, 0.0)
+"""(k1, k2) of the conventional camera in the "realistic" sensing preset (docs/realistic.md): barrel distortion.
+On the 65 deg default camera the image edge at mid-height shows the ray the ideal camera puts 17.2 px (5.4 %)
+farther out, a corner 37.6 px (9.4 %); the half field of view grows to 66.1 deg. A stronger k1 = -0.05 folds
+over (the distorted radius peaks at 1.72) before this wide camera's edge column (distorted radius 2.14)."""
+_NEWTON_STEPS = 60  # safeguarded Newton on the distorted radius: <= 5 steps for the tested cameras
 
 
 def _check_positive_int(name: str, value: int) -> None:
@@ -138,6 +145,15 @@ class PinholeCamera:
     Camera frame: X_c right, Y_c up, Z_c forward; `u = u0 + fx X_c/Z_c`, `v = v0 - fy Y_c/Z_c`.
     Left as None, fx follows from DEFAULT_HALF_FOV, fy = fx, and (u0, v0) is the image centre
     ((width - 1)/2, (height - 1)/2), pixel centres being at integer coordinates.
+
+    Radial distortion (Brown-Conrady, OpenCV's k1, k2 with p1 = p2 = k3 = 0): the normalized coordinates
+    (x, y) = (X_c/Z_c, Y_c/Z_c) become (x, y) (1 + k1 r^2 + k2 r^4), r^2 = x^2 + y^2, before the focal
+    lengths apply. The camera carries its own (k1, k2), as a checkerboard calibration gives them, and its
+    pixel -> ray methods (``pixel_to_normalized``, ``pixel_to_bearing``, ``column_to_bearing``,
+    ``normalized_coordinate``, ``projective_1d``) undistort with them: they are inverses of ``project``.
+    The distortion must be invertible over the whole image (checked); points beyond the radius where it
+    folds over are not projectable (NaN pixels). k1 = k2 = 0 (the default) is the ideal camera, computed
+    by the same arithmetic as before distortion existed.
     """
 
     width: int = 640
@@ -148,6 +164,8 @@ class PinholeCamera:
     v0: float | None = None
     height_above_ground: float = DEFAULT_CAMERA_HEIGHT
     mount_offset: float = 0.0
+    k1: float = 0.0
+    k2: float = 0.0
 
     def __post_init__(self) -> None:
         _check_positive_int("PinholeCamera.width", self.width)
@@ -166,6 +184,88 @@ class PinholeCamera:
             raise ValueError(f"PinholeCamera.fx and fy must be positive, got fx={self.fx}, fy={self.fy}")
         if not -0.5 <= self.u0 < self.width - 0.5 or not -0.5 <= self.v0 < self.height - 0.5:
             raise ValueError(f"PinholeCamera principal point ({self.u0}, {self.v0}) lies outside the image")
+        for name in ("k1", "k2"):
+            _check_finite(f"PinholeCamera.{name}", getattr(self, name))
+        if self.is_distorted and not self.max_distorted_radius < self.max_reach:
+            raise ValueError(
+                f"PinholeCamera.k1, k2 = ({self.k1!r}, {self.k2!r}) fold over at normalized radius "
+                f"{self.fold_radius:.4g} (distorted radius {self.max_reach:.4g}), inside the image (its corner is "
+                f"at distorted radius {self.max_distorted_radius:.4g}): the distortion is not invertible there"
+            )
+
+    @property
+    def is_distorted(self) -> bool:
+        """True when k1 or k2 is non-zero."""
+        return self.k1 != 0.0 or self.k2 != 0.0
+
+    @cached_property
+    def fold_radius(self) -> float:
+        """Smallest undistorted normalized radius r > 0 where r (1 + k1 r^2 + k2 r^4) stops increasing (inf if
+        never): the distortion model is valid (one-to-one) only inside it."""
+        k1, k2 = float(self.k1), float(self.k2)
+        # d/dr [r + k1 r^3 + k2 r^5] = 1 + 3 k1 s + 5 k2 s^2, s = r^2
+        if k2 == 0.0:
+            return math.sqrt(-1.0 / (3.0 * k1)) if k1 < 0.0 else math.inf
+        disc = 9.0 * k1 * k1 - 20.0 * k2
+        if disc < 0.0:
+            return math.inf
+        roots = [(-3.0 * k1 + sg * math.sqrt(disc)) / (10.0 * k2) for sg in (-1.0, 1.0)]
+        positive = [r for r in roots if r > 0.0]
+        return math.sqrt(min(positive)) if positive else math.inf
+
+    @cached_property
+    def max_reach(self) -> float:
+        """Largest distorted normalized radius the model reaches, at ``fold_radius`` (inf if it never folds)."""
+        fold = self.fold_radius
+        if not math.isfinite(fold):
+            return math.inf
+        return fold * (1.0 + self.k1 * fold**2 + self.k2 * fold**4)
+
+    @property
+    def max_distorted_radius(self) -> float:
+        """Distorted normalized radius of the image's farthest corner (pixel edges, not centres)."""
+        xs = (np.array([-0.5, self.width - 0.5]) - self.u0) / self.fx
+        ys = (np.array([-0.5, self.height - 0.5]) - self.v0) / self.fy
+        return float(np.sqrt(np.max(xs**2) + np.max(ys**2)))
+
+    def without_distortion(self) -> PinholeCamera:
+        """The same camera with k1 = k2 = 0: what a pursuer that ignores the lens distortion assumes."""
+        return replace(self, k1=0.0, k2=0.0)
+
+    def distort_normalized(self, xy: np.ndarray) -> np.ndarray:
+        """Ideal normalized coordinates (..., 2) -> distorted ones, (x, y) (1 + k1 r^2 + k2 r^4)."""
+        xy = np.asarray(xy, dtype=float)
+        s = xy[..., 0] * xy[..., 0] + xy[..., 1] * xy[..., 1]
+        return xy * (1.0 + s * (self.k1 + self.k2 * s))[..., None]
+
+    def undistort_normalized(self, xy_d: np.ndarray) -> np.ndarray:
+        """Distorted normalized coordinates (..., 2) -> ideal ones (the inverse of ``distort_normalized``);
+        NaN beyond the largest distorted radius the model reaches.
+
+        Radial distortion keeps the direction, so only the radius is solved for: r (1 + k1 r^2 + k2 r^4) = r_d
+        on [0, fold_radius) by Newton's method safeguarded with bisection, to machine precision.
+        """
+        xy_d = np.asarray(xy_d, dtype=float)
+        if xy_d.ndim == 0 or xy_d.shape[-1] != 2:
+            raise ValueError(f"normalized coordinates must have shape (..., 2), got {xy_d.shape}")
+        if not self.is_distorted:
+            return xy_d.copy()
+        rd = np.sqrt(np.einsum("...i,...i->...", xy_d, xy_d))
+        r = _undistort_radius(rd, float(self.k1), float(self.k2), self.fold_radius)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(rd > 0.0, r / rd, 1.0)
+        return xy_d * ratio[..., None]
+
+    def pixel_to_normalized(self, pixels: np.ndarray) -> np.ndarray:
+        """Ideal normalized coordinates (X_c/Z_c, Y_c/Z_c) (..., 2) of the rays through pixels (..., 2)."""
+        px = _as_pixels(pixels)
+        xy = np.stack(((px[..., 0] - self.u0) / self.fx, (self.v0 - px[..., 1]) / self.fy), axis=-1)
+        return self.undistort_normalized(xy)
+
+    def undistort_pixels(self, pixels: np.ndarray) -> np.ndarray:
+        """Pixels (..., 2) of this camera -> where ``without_distortion()`` would see the same rays."""
+        xy = self.pixel_to_normalized(pixels)
+        return np.stack((self.u0 + self.fx * xy[..., 0], self.v0 - self.fy * xy[..., 1]), axis=-1)
 
     @classmethod
     def from_half_fov(
@@ -176,14 +276,17 @@ class PinholeCamera:
         height: int = 480,
         height_above_ground: float = DEFAULT_CAMERA_HEIGHT,
         mount_offset: float = 0.0,
+        k1: float = 0.0,
+        k2: float = 0.0,
     ) -> PinholeCamera:
-        """Camera whose image spans +-half_fov (rad) horizontally about the centred principal point."""
+        """Camera whose image spans +-half_fov (rad) horizontally about the centred principal point (before
+        distortion: barrel distortion, k1 < 0, widens the field the same pixels see)."""
         _check_finite("half_fov", half_fov)
         if not 0.0 < half_fov < math.pi / 2:
             raise ValueError(f"half_fov must lie in (0, pi/2) rad for a pinhole camera, got {half_fov!r}")
         _check_positive_int("width", width)
         fx = 0.5 * width / math.tan(half_fov)
-        return cls(width, height, fx, fx, None, None, height_above_ground, mount_offset)
+        return cls(width, height, fx, fx, None, None, height_above_ground, mount_offset, k1, k2)
 
     @classmethod
     def default(cls, **kwargs: float) -> PinholeCamera:
@@ -197,8 +300,12 @@ class PinholeCamera:
 
     @property
     def half_fov(self) -> float:
-        """Horizontal half field of view (rad): the smaller angle to the left or right image edge."""
-        return math.atan(min(self.u0 + 0.5, self.width - 0.5 - self.u0) / self.fx)
+        """Horizontal half field of view (rad): the smaller angle to the left or right image edge (on the
+        principal row, undistorted)."""
+        xd = min(self.u0 + 0.5, self.width - 0.5 - self.u0) / self.fx
+        if self.is_distorted:
+            xd = float(self.undistort_normalized(np.array([xd, 0.0]))[0])
+        return math.atan(xd)
 
     def camera_frame_transform(self, pursuer_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M, t) with ``to_camera_frame(P, pursuer_pose) = P @ M + t``."""
@@ -211,12 +318,18 @@ class PinholeCamera:
         return _as_points(points_world, "points_world") @ M + t
 
     def project(self, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Camera-frame points (..., 3) -> pixels (..., 2), visibility (Z_c > 0 and inside the image)."""
+        """Camera-frame points (..., 3) -> pixels (..., 2), visibility (Z_c > 0 and inside the image).
+
+        With distortion, points beyond ``fold_radius`` (far outside the image) get NaN pixels."""
         P = _as_points(points_cam, "points_cam")
         Z = P[..., 2]
         front = Z > 0.0
         inv = np.divide(1.0, Z, out=np.full(Z.shape, np.nan), where=front)
         uv = P[..., :2] * inv[..., None]
+        if self.is_distorted:
+            s = uv[..., 0] * uv[..., 0] + uv[..., 1] * uv[..., 1]
+            front &= s < self.fold_radius**2  # NaN (behind) compares False
+            uv *= np.where(front, 1.0 + s * (self.k1 + self.k2 * s), np.nan)[..., None]
         uv *= (self.fx, -self.fy)
         uv += (self.u0, self.v0)
         return uv, front & _inside_image(uv, self.width, self.height)
@@ -232,22 +345,75 @@ class PinholeCamera:
         with np.errstate(divide="ignore"):
             return self.fx / np.abs(P[..., 2])
 
-    def normalized_coordinate(self, u: np.ndarray) -> np.ndarray:
-        """u_n = (u - u0)/fx (Eq. 23); equals tan(t) for a point at bearing t."""
-        return (np.asarray(u, dtype=float) - self.u0) / self.fx
+    def normalized_coordinate(self, u: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+        """u_n = (u - u0)/fx (Eq. 23); equals tan(t) for a point at bearing t.
 
-    def column_to_bearing(self, u: np.ndarray) -> np.ndarray:
-        """Bearing t = atan(u_n) of image column u (Eq. 23)."""
-        return np.arctan(self.normalized_coordinate(u))
+        With distortion the column alone does not fix the ray: give the row `v` too (undistorted with k1, k2).
+        """
+        if not self.is_distorted:
+            return (np.asarray(u, dtype=float) - self.u0) / self.fx
+        if v is None:
+            raise ValueError(
+                f"PinholeCamera with radial distortion (k1={self.k1!r}, k2={self.k2!r}) needs the row v as well "
+                "as the column u to undistort a pixel"
+            )
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        return self.pixel_to_normalized(np.stack((u, v), axis=-1))[..., 0]
+
+    def column_to_bearing(self, u: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+        """Bearing t = atan(u_n) of image column u (Eq. 23); with distortion, of pixel (u, v)."""
+        return np.arctan(self.normalized_coordinate(u, v))
 
     def pixel_to_bearing(self, pixels: np.ndarray) -> np.ndarray:
-        """Bearings of pixels (..., 2); only the column matters (Eq. 23)."""
-        return self.column_to_bearing(_as_pixels(pixels)[..., 0])
+        """Bearings of pixels (..., 2); without distortion only the column matters (Eq. 23)."""
+        px = _as_pixels(pixels)
+        if not self.is_distorted:
+            return self.column_to_bearing(px[..., 0])
+        return self.column_to_bearing(px[..., 0], px[..., 1])
 
     def projective_1d(self, pixels: np.ndarray) -> np.ndarray:
-        """1D projective points [u_n, 1] (Eq. 23; ERRATA: not [u_n, 0]) of pixels (..., 2)."""
-        un = self.normalized_coordinate(_as_pixels(pixels)[..., 0])
+        """1D projective points [u_n, 1] (Eq. 23; ERRATA: not [u_n, 0]) of pixels (..., 2), undistorted."""
+        px = _as_pixels(pixels)
+        un = self.normalized_coordinate(px[..., 0], px[..., 1] if self.is_distorted else None)
         return np.stack((un, np.ones_like(un)), axis=-1)
+
+
+def _undistort_radius(rd: np.ndarray, k1: float, k2: float, fold: float) -> np.ndarray:
+    """r >= 0 with r (1 + k1 r^2 + k2 r^4) = rd, for r in [0, fold) (NaN where rd is beyond the model's reach)."""
+    rd = np.asarray(rd, dtype=float)
+
+    def f(r: np.ndarray) -> np.ndarray:
+        s = r * r
+        return r * (1.0 + s * (k1 + k2 * s))
+
+    if math.isfinite(fold):
+        hi = np.full(rd.shape, fold)
+        reach = f(hi)
+    else:  # increasing without bound: grow a bracket until it holds every root
+        hi = np.maximum(2.0 * rd, 1.0)
+        for _ in range(200):
+            short = f(hi) < rd
+            if not short.any():
+                break
+            hi = np.where(short, 2.0 * hi, hi)
+        reach = np.full(rd.shape, np.inf)
+    lo = np.zeros(rd.shape)
+    r = np.clip(rd, lo, hi)
+    for _ in range(_NEWTON_STEPS):
+        s = r * r
+        g = r * (1.0 + s * (k1 + k2 * s)) - rd
+        lo = np.where(g < 0.0, r, lo)
+        hi = np.where(g > 0.0, r, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = g / (1.0 + s * (3.0 * k1 + 5.0 * k2 * s))
+        new = r - step
+        bad = ~((new >= lo) & (new <= hi))  # outside the bracket (or NaN): bisect
+        new = np.where(bad, 0.5 * (lo + hi), new)
+        done = (np.abs(new - r) <= 1e-15 * np.maximum(r, 1.0)) | ~(rd < reach)
+        r = new
+        if done.all():
+            break
+    return np.where(rd < reach, r, np.nan)
 
 
 @dataclass(frozen=True)
