@@ -12,6 +12,7 @@ from pursuit_env.cameras.models import (
     CAMERA_PRESETS,
     DEFAULT_HALF_FOV,
     NARROW_HALF_FOV,
+    REALISTIC_DISTORTION,
     Camera,
     CameraObservation,
     OmnidirectionalCamera,
@@ -21,6 +22,7 @@ from pursuit_env.cameras.models import (
     world_to_heading_frame,
 )
 from pursuit_env.cameras.render import ImageNoise, MarkerSensor, render_markers
+from pursuit_env.cameras.scene import SceneConfig, SceneRenderer, realistic_camera
 
 __all__ = [
     "CAMERA_PRESETS",
@@ -29,6 +31,7 @@ __all__ = [
     "ConvexPrism",
     "DEFAULT_HALF_FOV",
     "NARROW_HALF_FOV",
+    "REALISTIC_DISTORTION",
     "Camera",
     "CameraObservation",
     "ImageNoise",
@@ -37,9 +40,12 @@ __all__ = [
     "OmnidirectionalCamera",
     "RECOMMENDED_TARGETS",
     "PinholeCamera",
+    "SceneConfig",
+    "SceneRenderer",
     "camera_center_world",
     "make_camera",
     "observe",
+    "realistic_camera",
     "render_markers",
     "visibility_statistics",
     "visible_points",
