@@ -49,6 +49,11 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
             "calibration": (f"{EXPERIMENTS}.studies.calibration_study", "self-calibration accuracy"),
             "calibration-games": (f"{EXPERIMENTS}.studies.calibration_games", "self-calibrated pursuer in play"),
             "theorem2": (f"{EXPERIMENTS}.studies.theorem2", "Theorem 2's field-of-view bound in play"),
+            "sensing-images": (f"{EXPERIMENTS}.studies.sensing_images", "the README's images of each sensing preset"),
+            "sensing-ablation": (
+                f"{EXPERIMENTS}.studies.sensing_ablation",
+                "today's visual pursuer under each option of the realistic sensing",
+            ),
         },
     ),
 }

@@ -179,6 +179,13 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             self.pattern = views.pattern  # the evader's markers as the world has them
             self.detector = MarkerDetector.from_pattern(self.pattern)
             self.tracker = MarkerTracker(self.detector)
+        if self.self_calibrate and isinstance(views.camera, PinholeCamera) and views.camera.is_distorted:
+            raise ValueError(
+                "VisualPursuer: self-calibration (Faugeras et al. 2000) models a distortion-free camera, and the "
+                f"world's lens has radial distortion k1={views.camera.k1}, k2={views.camera.k2}: give the pursuer "
+                "its calibrated model (intrinsics=None) or use a sensing without distortion "
+                "(Sensing.preset('realistic', distortion=(0.0, 0.0)))"
+            )
         if not self.self_calibrate:
             if isinstance(views.camera, PinholeCamera) != self.conventional:
                 raise ValueError(

@@ -91,11 +91,19 @@ class SensorMixin:
 
     # --- 1D points -------------------------------------------------------------------------------
 
+    def undistorted(self, pixels: np.ndarray) -> np.ndarray:
+        """Centroids (K, 2) as the distortion-free camera would see them: the lens's radial model (k1, k2) of a
+        calibrated conventional camera undone (`PinholeCamera.undistort_pixels`), so that Eq. 23 holds."""
+        cam = self.camera
+        if self.conventional and isinstance(cam, PinholeCamera) and cam.is_distorted:
+            return cam.undistort_pixels(pixels)
+        return pixels
+
     def points_1d(self, pixels: np.ndarray) -> np.ndarray:
         """1D projective points (K, 2) of marker centroids (K, 2): ``[u_n, 1]`` (Eq. 23) or ``[sin t, cos t]``."""
         if self.conventional:
             fx, u0 = self.intrinsics
-            return points_from_pixels(pixels[:, 0], fx, u0)
+            return points_from_pixels(self.undistorted(pixels)[:, 0], fx, u0)
         return points_from_bearings(self.camera.pixel_to_bearing(pixels))
 
     @property
@@ -110,7 +118,7 @@ class SensorMixin:
     def _bearings(self, pixels: np.ndarray) -> np.ndarray:
         if self.conventional:
             fx, u0 = self.intrinsics
-            return np.arctan((pixels[:, 0] - u0) / fx)
+            return np.arctan((self.undistorted(pixels)[:, 0] - u0) / fx)
         return self.camera.pixel_to_bearing(pixels)
 
     def marker_radius_px(self, distance: float) -> float:

@@ -240,6 +240,10 @@ class BodySurface:
         min_cos = _finite("min_cos", min_cos)
         if not -1.0 <= min_cos < 1.0:
             raise ValueError(f"min_cos must lie in [-1, 1), got {min_cos!r}")
+        return self._visible(C, min_cos)
+
+    def _visible(self, C: np.ndarray, min_cos: float) -> np.ndarray:
+        """`visible_from` on checked arguments (the per-frame path of `MarkerPattern.visible_markers`)."""
         D = C[..., None, :] - self.points  # (..., N, 3): marker -> camera
         nd = np.einsum("...nd,sfd->...nsf", D, self._normals)  # (..., N, S, F)
         # (a) a face the marker lies on turned towards the camera

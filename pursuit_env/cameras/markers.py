@@ -51,7 +51,7 @@ import cv2
 import numpy as np
 
 from pursuit_env.cameras.body import BodySurface, ConvexPrism, camera_center_world
-from pursuit_env.cameras.models import Camera
+from pursuit_env.cameras.models import Camera, OmnidirectionalCamera, PinholeCamera
 
 N_MARKERS = 9
 """Markers per target."""
@@ -316,5 +316,11 @@ class MarkerPattern:
         except (TypeError, ValueError):
             raise ValueError(f"evader_position must be (xe, ye), got {evader_position!r}") from None
         M, t = self.world_transform(xe, ye, float(evader_heading))
+        if isinstance(camera, (PinholeCamera, OmnidirectionalCamera)) and min_cos == 0.0:
+            # the project's own camera models return a rotation (tested): skip the checks, once per frame
+            Mc, tc = camera.camera_frame_transform(pursuer_pose)
+            centre = (-tc @ Mc.T - t) @ M.T
+            if np.isfinite(centre).all():
+                return self.surface._visible(centre, 0.0)
         centre = (camera_center_world(camera, pursuer_pose) - t) @ M.T  # world -> body frame
         return self.surface.visible_from(centre, min_cos=min_cos)

@@ -179,7 +179,9 @@ class PursuitWorld(Game):
             q0 = np.array([r * math.sin(phi), r * math.cos(phi)])
         self.reset_state(q0)
         aux_rng, scene_rng, stream_rng, odometry_rng = self.s_rng.spawn(4)
-        self.perception = Perception(self.camera, self.pattern, self.sensing, scene_rng)
+        self.perception = Perception(
+            self.camera, self.pattern, self.sensing, scene_rng, reuse=getattr(self, "perception", None)
+        )
         self._aux_rng = aux_rng
         self.stream: FrameStream[tuple[np.ndarray, np.ndarray | None, float]] = FrameStream(
             self.sensing.latency_frames, self.sensing.frame_drop_probability, stream_rng

@@ -33,6 +33,7 @@ GOALS = {
     "parallel_image_vs_mpe2_rgb": 5.0,
     "vector_feedback_vs_floor": 0.5,
     "visual_fps": 2000.0,
+    "parallel_realistic_steps_per_s": 2000.0,
     "game_value_fast_states_per_s": 1e6,
 }
 """The project's speed goals; a goal that compares with a peer is *not measured* when the peer is missing."""
@@ -132,10 +133,14 @@ def mpe2_env(render: bool) -> Callable[[], object] | None:
     return lambda: module.parallel_env(render_mode="rgb_array" if render else None, max_cycles=10**9)
 
 
-def ours_env(pursuer_obs: str, camera: str = "conventional", render: bool = False) -> Callable[[], object]:
+def ours_env(
+    pursuer_obs: str, camera: str = "conventional", render: bool = False, **options: object
+) -> Callable[[], object]:
     from pursuit_env.envs import parallel_env
 
-    return lambda: parallel_env(pursuer_obs=pursuer_obs, camera=camera, render_mode="rgb_array" if render else None)
+    return lambda: parallel_env(
+        pursuer_obs=pursuer_obs, camera=camera, render_mode="rgb_array" if render else None, **options
+    )
 
 
 def vector_rate(n: int, learner: str, budget: float) -> float:
@@ -375,8 +380,9 @@ def run(quick: bool) -> dict:
         (state / mpe >= GOALS["parallel_state_vs_mpe2"]) if mpe else None,
         note="" if mpe else NOT_MEASURED,
     )
+    ideal_image = {}
     for cam in ("conventional", "omnidirectional"):
-        img = parallel_rate(ours_env("image", cam), b)
+        img = ideal_image[cam] = parallel_rate(ours_env("image", cam), b)
         fast = img >= GOALS["parallel_image_steps_per_s"]
         met = (fast and img / mpe_r >= GOALS["parallel_image_vs_mpe2_rgb"]) if mpe_r else None
         row(
@@ -388,6 +394,18 @@ def run(quick: bool) -> dict:
             ">= 3,000 steps/s and >= 5x",
             met,
             note="" if mpe_r else f"{NOT_MEASURED}; >= 3,000 steps/s: {'yes' if fast else 'no'}",
+        )
+    for cam in ("conventional", "omnidirectional"):
+        # PursuitEvasion-v1's world: every realistic option on, the evader's body controlled
+        real = parallel_rate(ours_env("image", cam, sensing="realistic", evader_body="controlled"), b)
+        row(
+            f"parallel env, image obs 640x480, realistic sensing ({cam})",
+            real,
+            "steps/s",
+            "ours, ideal sensing (above)",
+            ideal_image[cam],
+            ">= 2,000 steps/s",
+            real >= GOALS["parallel_realistic_steps_per_s"],
         )
     rgb = parallel_rate(ours_env("image", "conventional", render=True), b, render=True, chunk=50)
     row(

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from pursuit_env.cameras import ImageNoise
+from pursuit_env.cameras import REALISTIC_DISTORTION, ImageNoise
 from pursuit_env.params import real_number
 
 SENSING_PRESETS = ("ideal", "paper", "realistic")
@@ -165,7 +165,7 @@ REALISTIC = Sensing(
     occlusion=True,
     targets=1,
     scene=True,
-    distortion=(-0.05, 0.0),
+    distortion=REALISTIC_DISTORTION,
     motion_blur=True,
     latency_frames=1,
     frame_drop_probability=0.03,

@@ -21,6 +21,13 @@ AUX_EVADER_HEADING = math.pi / 2
 """... and its body heading there (facing +y): Algorithm 1's C1, C2 lie on its +y axis."""
 
 
+def scene_effects(sensing: Sensing) -> tuple[str, ...]:
+    """The scene renderer's effect groups (`pursuit_env.cameras.scene.EFFECTS`) a sensing switches on: the
+    scene's background, distractors and illumination, and the motion blur (which needs no scene)."""
+    effects = ("background", "distractors", "illumination") if sensing.scene else ()
+    return effects + (("motion_blur",) if sensing.motion_blur else ())
+
+
 def world_camera(camera: Camera, sensing: Sensing) -> Camera:
     """The camera the world renders with: ``camera`` with the sensing's radial distortion (conventional only)."""
     k1, k2 = sensing.distortion
@@ -34,7 +41,9 @@ def world_camera(camera: Camera, sensing: Sensing) -> Camera:
 class Perception:
     """One episode's camera pipeline: ``render`` a frame, ``features`` of the visible markers, and
     ``initialization_views`` for Algorithm 1. ``noise`` (the frames' `ImageNoise`) draws from the rng passed
-    to ``render``; the scene (when ``sensing.scene``) draws its layout from ``scene_rng`` once."""
+    to ``render``; the scene (when ``sensing.scene``) draws its layout from ``scene_rng`` once. ``reuse``: the
+    previous episode's `Perception`, whose scene renderer (its precomputed geometry) is reset, not rebuilt.
+    """
 
     def __init__(
         self,
@@ -42,18 +51,27 @@ class Perception:
         pattern: MarkerPattern,
         sensing: Sensing,
         scene_rng: np.random.Generator | None = None,
+        *,
+        reuse: Perception | None = None,
     ) -> None:
         self.camera = camera
         self.pattern = pattern
         self.sensing = sensing
         self.noise = sensing.noise
         self.scene = None
-        if sensing.scene:
+        effects = scene_effects(sensing)
+        if effects:
             from pursuit_env.cameras.scene import SceneConfig, SceneRenderer
 
             if scene_rng is None:
                 raise ValueError("a realistic scene needs an rng for its layout")
-            self.scene = SceneRenderer(camera, pattern, SceneConfig.realistic(), scene_rng)
+            config = SceneConfig.realistic(effects)
+            old = reuse.scene if reuse is not None else None
+            if old is not None and old.camera == camera and old.pattern == pattern and old.config == config:
+                old.reset(scene_rng)  # a new episode's layout, the same draws as a new renderer's
+                self.scene = old
+            else:
+                self.scene = SceneRenderer(camera, pattern, config, scene_rng)
 
     def visible(
         self, pursuer_pose: np.ndarray, evader_position: np.ndarray, evader_heading: float
@@ -79,7 +97,7 @@ class Perception:
                 pursuer_pose,
                 evader_position,
                 evader_heading,
-                omega=omega if self.sensing.motion_blur else 0.0,
+                omega=omega,
                 visible=visible,
                 noise=self.noise,
                 rng=rng,
@@ -129,4 +147,4 @@ class Perception:
         )
 
 
-__all__ = ["AUX_EVADER_HEADING", "AUX_EVADER_POSITION", "Perception", "world_camera"]
+__all__ = ["AUX_EVADER_HEADING", "AUX_EVADER_POSITION", "Perception", "scene_effects", "world_camera"]
