@@ -93,3 +93,26 @@ def test_boundary_layer_sweep_prints_one_row_per_camera_seed_and_width(capsys) -
     assert len(rows) == 1
     mean, worst = (float(c) for c in rows[0].strip("|").split("|")[-2:])
     assert mean == worst and 0.0 <= worst < 0.02  # one start, captured within 2 dt
+
+
+def test_the_league_has_a_sensing_axis(tmp_path, capsys):
+    starts = league.league_starts(1, seed=4, half_angle=0.5)
+    kwargs = dict(seed=4, dt=0.01, max_time=2.0, params=GameParams())
+    with pytest.raises(ValueError, match="sensing must be one of"):
+        league.league_tasks(["visual-omni"], ["straight"], starts, sensing="foggy", **kwargs)
+    rows = {
+        s: league.run_local(
+            league.league_tasks(["visual-omni"], ["straight"], starts, sensing=s, **kwargs), workers=1, progress=False
+        )[0]
+        for s in ("ideal", "realistic")
+    }
+    assert rows["ideal"]["final_distance"] != rows["realistic"]["final_distance"]  # another world, another game
+    rc = cli.main(
+        ["benchmark", "league", "--pursuers", "feedback", "--evaders", "straight", "--starts", "1", "--workers", "1"]
+        + ["--sensing", "paper", "--no-progress", "--out", str(tmp_path)]
+    )
+    assert rc == 0 and "Sensing: the paper world" in (tmp_path / "league.md").read_text()
+    assert json.loads((tmp_path / "league.json").read_text())["meta"]["sensing"] == "paper"
+    with pytest.raises(SystemExit):
+        cli.main(["benchmark", "league", "--sensing", "foggy"])
+    assert "invalid choice" in capsys.readouterr().err

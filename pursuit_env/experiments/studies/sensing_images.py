@@ -2,9 +2,9 @@
 
 The same game in each preset (same seed, same start, the same actions: the pursuer turning in place, the
 evader running sideways with its body controlled and turned partly away), captured after a few steps, so that
-the realistic preset shows its occlusion, scene, distortion and motion blur. One PNG per preset, the world view
+the realistic preset shows its occlusion, scene, distortion and motion blur. Per preset, the world view
 (``render_mode="rgb_array"``) beside the conventional and the omnidirectional frame as the pursuer receives
-them (its observation, latency included), and a sheet of all three.
+them (its observation, latency included): one row per preset, in one PNG.
 
 Usage: ``pursuit-env study sensing-images [--out docs/img] [--seed 3]``
 """
@@ -75,13 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=3, help="seed of the game")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for sensing in SENSING_PRESETS:
-        row = preset_sheet(sensing, args.seed)
-        path = args.out / f"sensing_{sensing}.png"
-        cv2.imwrite(str(path), cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
-        rows.append(row)
-        print(f"wrote {path}")
+    rows = [preset_sheet(sensing, args.seed) for sensing in SENSING_PRESETS]
     width = max(r.shape[1] for r in rows)
     sheet = np.vstack([np.pad(r, ((0, 8), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])
     path = args.out / "sensing_presets.png"
