@@ -31,7 +31,9 @@ def test_each_ablation_world_adds_exactly_one_realistic_option() -> None:
     base = worlds[0]
     assert worlds[-1] is REALISTIC and len(worlds) == len(sensing_ablation.OPTIONS) + 2
     for world, option in zip(worlds[1:-1], sensing_ablation.OPTIONS, strict=True):
-        changed = [f.name for f in fields(world) if f.name != "name" and getattr(world, f.name) != getattr(base, f.name)]
+        changed = [
+            f.name for f in fields(world) if f.name != "name" and getattr(world, f.name) != getattr(base, f.name)
+        ]
         assert changed == [option] and getattr(world, option) == getattr(REALISTIC, option)
 
 
