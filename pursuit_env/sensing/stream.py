@@ -13,8 +13,9 @@ Frame = TypeVar("Frame")
 class FrameStream(Generic[Frame]):
     """Delivers, each step, the frame captured ``latency`` steps earlier, or nothing when it is dropped.
 
-    At the start of an episode the first frame stands in for the ``latency`` frames before it. A dropped frame is
-    decided when it is delivered, one uniform draw per step (only when ``drop_probability`` > 0).
+    At the start of an episode the first frame stands in for the ``latency`` frames before it, and it is always
+    delivered (the observation at reset is an image). A dropped frame is decided when it is delivered, one
+    uniform draw per step (only when ``drop_probability`` > 0; drawn at the first step too, which it cannot drop).
     """
 
     def __init__(self, latency: int, drop_probability: float, rng: np.random.Generator | None) -> None:
@@ -27,12 +28,13 @@ class FrameStream(Generic[Frame]):
 
     def push(self, frame: Frame) -> Frame | None:
         """Capture ``frame`` and return the one the pursuer receives now (None if dropped)."""
-        if not self._frames:
+        first = not self._frames
+        if first:
             self._frames.extend([frame] * (self.latency + 1))
         else:
             self._frames.append(frame)
         delivered = self._frames[0]
-        if self.drop_probability > 0 and self.rng.random() < self.drop_probability:
+        if self.drop_probability > 0 and self.rng.random() < self.drop_probability and not first:
             return None
         return delivered
 

@@ -188,3 +188,12 @@ def test_same_seed_same_episode_bit_for_bit_with_every_option_on() -> None:
         max_time=0.4,
     )
     assert not np.array_equal(other.extras["pursuer"]["raw"], e1.extras["pursuer"]["raw"])
+
+
+def test_reset_gives_an_image_even_when_frames_drop_often() -> None:
+    """The first frame of an episode is always delivered: an image (and bearings) observation exists at reset."""
+    for obs_kind in ("image", "bearings"):
+        env = parallel_env(pursuer_obs=obs_kind, sensing=Sensing.preset("ideal", frame_drop_probability=0.9))
+        for seed in range(10):
+            obs, _ = env.reset(seed=seed)
+            assert env.observation_space("pursuer_0").contains(obs["pursuer_0"])

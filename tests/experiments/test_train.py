@@ -197,6 +197,15 @@ def test_cli_trains_and_the_model_plays(tmp_path, capsys):
         make_evader(f"model:{out}")
     assert cli.main([*play, "--trust-model"]) == 0
     assert json.loads(capsys.readouterr().out) == played
+    # training against the zip-only evader: refused by default, opted in with --trust-model
+    train_vs = ["train-pursuer", "--evader", f"model:{out}", "--algo", "a2c", "--timesteps", "32", "--n-envs", "1"]
+    train_vs += ["--vec-env", "dummy", "--max-time", "1", "--eval-starts", "1", "--no-progress"]
+    with pytest.raises(SystemExit) as err:
+        cli.main([*train_vs, "--out", str(tmp_path / "vs-untrusted")])
+    assert err.value.code == 2 and "--trust-model" in capsys.readouterr().err
+    assert not (tmp_path / "vs-untrusted").exists()
+    assert cli.main([*train_vs, "--trust-model", "--out", str(tmp_path / "vs-trusted")]) == 0
+    assert f"vs model:{out}" in capsys.readouterr().out
     # and the safe export alone is enough: no zip needed
     files.weights.write_bytes(weights)
     files.zip.unlink()
@@ -241,3 +250,19 @@ def test_progress_bar_total_is_the_steps_sb3_really_takes(algo: str, kwargs: dic
     model.learn(total)
     assert model.num_timesteps == expected
     assert expected == (128 if algo == "PPO" else 102)
+
+
+def test_a_missing_tensorboard_is_said_not_silently_skipped(tmp_path, monkeypatch):
+    import importlib.util
+
+    from pursuit_env.experiments.training import trainer
+
+    real_find_spec = importlib.util.find_spec
+    def find_spec(name: str, *args: object) -> object:
+        return None if name == "tensorboard" else real_find_spec(name, *args)
+
+    monkeypatch.setattr(trainer.importlib.util, "find_spec", find_spec)
+    cfg = _cfg(tmp_path, algo="a2c", total_timesteps=16, n_envs=1, n_eval_starts=1, max_time=1.0, tensorboard=True)
+    with pytest.warns(UserWarning, match="tensorboard is not installed"):
+        result = train(cfg)
+    assert result.metadata["tensorboard_log"] is None and not (tmp_path / "run" / "tb").exists()

@@ -45,3 +45,10 @@ def test_dropped_frames_arrive_as_none_at_the_documented_rate() -> None:
     assert all(g == k for k, g in enumerate(got) if g is not None)
     with pytest.raises(ValueError, match="rng"):
         FrameStream(0, 0.1, None)
+
+
+def test_the_first_frame_of_an_episode_is_never_dropped() -> None:
+    for seed in range(20):
+        stream = FrameStream(1, 0.9, np.random.default_rng(seed))
+        assert stream.push("first") == "first"
+        assert sum(stream.push(k) is None for k in range(200)) > 150  # later frames drop at the rate

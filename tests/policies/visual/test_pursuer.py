@@ -261,3 +261,50 @@ def test_theorem2_with_the_bodys_extent_counts_the_markers_in_view() -> None:
     assert np.max(np.abs(np.arctan2(q[:, 0], q[:, 1]))) < vp.camera.half_fov  # Theorem 2: the centre stays in
     detected = ep.extras["pursuer"]["n_visible"]
     assert np.all(detected <= counts) and counts.min() >= vp.estimator.min_points
+
+
+def test_a_distorted_lens_is_undone_with_the_cameras_model() -> None:
+    """On a lens with the realistic preset's radial distortion the pursuer adopts the world camera's model and
+    undoes it: its 1D points (Eq. 23) are the distortion-free camera's, and the Sec. 6.2 game ends as on an
+    ideal lens."""
+    from pursuit_env.cameras.models import REALISTIC_DISTORTION  # noqa: PLC0415
+    from pursuit_env.sensing import Sensing  # noqa: PLC0415
+
+    distorted = Sensing.preset("ideal", distortion=REALISTIC_DISTORTION)
+    vp = VisualPursuer("conventional", aux_frames=AUX)
+    ep = simulate(vp, OptimalEvader(), (1.07, 1.97), seed=1, noise=N05, sensing=distorted, max_time=5.0)
+    assert vp.camera.is_distorted and (vp.camera.k1, vp.camera.k2) == REALISTIC_DISTORTION
+    ideal_cam = vp.camera.without_distortion()
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(-1.5, 1.5, 50), rng.uniform(-0.8, 0.8, 50), rng.uniform(1.5, 4.0, 50)])
+    px_distorted, _ = vp.camera.project(pts)  # camera frame: X right, Y up, Z forward
+    px_ideal, _ = ideal_cam.project(pts)
+    assert np.abs(px_distorted - px_ideal).max() > 1.0  # the lens moves the markers by pixels...
+    np.testing.assert_allclose(vp.undistorted(px_distorted), px_ideal, atol=1e-6)  # ...which the pursuer undoes
+    plain = simulate(VisualPursuer("conventional", aux_frames=AUX), OptimalEvader(), (1.07, 1.97), seed=1,
+                     noise=N05, max_time=5.0)
+    assert ep.captured and plain.captured and abs(ep.capture_time - plain.capture_time) <= 0.02
+
+
+def test_self_calibration_on_a_distorted_lens_is_refused_naming_the_fix() -> None:
+    from pursuit_env.cameras.models import REALISTIC_DISTORTION  # noqa: PLC0415
+    from pursuit_env.sensing import Sensing  # noqa: PLC0415
+
+    vp = VisualPursuer("conventional", intrinsics="self-calibrate", aux_frames=AUX)
+    with pytest.raises(ValueError, match=r"radial distortion k1=-0.01.*intrinsics=None"):
+        simulate(vp, OptimalEvader(), (1.07, 1.97), seed=0, max_time=0.1,
+                 sensing=Sensing.preset("ideal", distortion=REALISTIC_DISTORTION))
+
+
+def test_the_pursuer_adopts_the_worlds_single_target_and_refuses_several() -> None:
+    from pursuit_env.cameras.markers import MarkerPattern  # noqa: PLC0415
+    from pursuit_env.sensing import Sensing  # noqa: PLC0415
+
+    small = MarkerPattern(scale=0.6)
+    vp = VisualPursuer("omnidirectional", aux_frames=AUX)
+    assert vp.pattern != small
+    ep = simulate(vp, OptimalEvader(), (1.5, 0.75), seed=0, noise=N05, pattern=small, max_time=0.3)
+    assert vp.pattern == small and len(ep.wheel_speeds) == 30
+    with pytest.raises(ValueError, match="estimates from one target.*carries 4 copies"):
+        simulate(VisualPursuer("omnidirectional", aux_frames=AUX), OptimalEvader(), (1.5, 0.75), seed=0,
+                 max_time=0.1, sensing=Sensing.preset("ideal", targets=4))
