@@ -1,0 +1,224 @@
+"""The metadata JSON: its schema and checks (role, algorithm, GameParams, observation layout), reading and
+writing it, and the checks of a model against it (observation layout, params, the spaces of its role's env).
+The ``"policy"`` section is `policies.model_io.spec`'s."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from policies.model_io.checks import _number, _short, _type
+from policies.model_io.constants import (
+    ALGOS,
+    MAX_METADATA_BYTES,
+    METADATA_FORMAT,
+    METADATA_VERSION,
+    METADATA_VERSIONS,
+    OBS_LAYOUT_VERSION,
+    PURSUER_STATE_FIELDS,
+    ROLES,
+)
+from policies.model_io.files import model_files
+from pursuit_env.envs import spaces as sp
+from pursuit_env.params import GameParams
+
+
+def observation_layout(role: str) -> dict[str, Any]:
+    """The observation layout a model of ``role`` is trained on, as stored in its metadata."""
+    if role == "evader":
+        return {"version": OBS_LAYOUT_VERSION, "kind": "evader-vector", "fields": list(sp.EVADER_OBS_FIELDS)}
+    if role == "pursuer":
+        return {"version": OBS_LAYOUT_VERSION, "kind": "pursuer-state", "fields": list(PURSUER_STATE_FIELDS)}
+    raise ValueError(f"role must be one of {ROLES}, got {role!r}")
+
+
+def params_to_dict(params: GameParams) -> dict[str, float]:
+    """GameParams as a JSON-ready dict of its fields."""
+    return {k: float(v) for k, v in asdict(params).items()}
+
+
+_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(GameParams))
+
+
+def params_from_dict(d: Any, where: str = "metadata 'params'") -> GameParams:
+    """Inverse of `params_to_dict`: the GameParams fields as finite numbers (GameParams checks the rest)."""
+    if not isinstance(d, dict) or set(d) != set(_PARAM_FIELDS):
+        raise ValueError(f"{where} must hold {', '.join(_PARAM_FIELDS[:-1])} and {_PARAM_FIELDS[-1]}, got {_short(d)}")
+    values = {k: _number(d[k], f"{where}[{k!r}]") for k in _PARAM_FIELDS}
+    try:
+        return GameParams(**values)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{where} are not valid game parameters: {err}") from err
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, GameParams):
+        return params_to_dict(obj)
+    raise TypeError(f"not JSON serializable: {obj!r}")
+
+
+def save_metadata(path: str | Path, metadata: dict[str, Any]) -> Path:
+    """Write ``metadata`` (with format/version stamps) next to the model at ``path``; returns the JSON path."""
+    meta_path = model_files(path).metadata
+    version = METADATA_VERSION if "policy" in metadata else 1
+    out = {**metadata, "format": METADATA_FORMAT, "format_version": version}
+    meta_path.parent.mkdir(parents=True, exist_ok=True)
+    meta_path.write_text(json.dumps(out, indent=2, sort_keys=True, default=_json_default, allow_nan=True) + "\n")
+    return meta_path
+
+
+def load_metadata(path: str | Path) -> dict[str, Any]:
+    """Read the metadata JSON of the model at ``path`` and check its types and values (`validate_metadata`)."""
+    files = model_files(path)
+    meta_path = files.metadata
+    if not meta_path.is_file():
+        have = [p for p in (files.weights, files.zip) if p.is_file()]
+        if have:
+            raise ValueError(
+                f"no metadata file {meta_path} next to the model {have[0]}: a model is played only with the "
+                "metadata JSON written with it (role, game parameters, observation layout)"
+            )
+        raise ValueError(
+            f"no model at {path}: expected {files.weights} (weights) and {meta_path} (metadata), as "
+            "pursuit-env train-evader / train-pursuer write them"
+        )
+    size = meta_path.stat().st_size
+    if size > MAX_METADATA_BYTES:
+        raise ValueError(f"metadata {meta_path} is {size} bytes, more than the {MAX_METADATA_BYTES} a model needs")
+    try:
+        meta = json.loads(meta_path.read_bytes())
+    except (ValueError, RecursionError) as err:  # JSONDecodeError, bad UTF-8, too many digits, too deep
+        raise ValueError(f"metadata {meta_path} is not valid JSON: {str(err)[:200]}") from err
+    return validate_metadata(meta, str(meta_path))
+
+
+def validate_metadata(meta: Any, where: str = "metadata") -> dict[str, Any]:
+    """Check the types and values of a model's metadata (the keys a loader uses); returns it with ``algo`` in
+    lower case. Raises ValueError naming the offending key. The ``"policy"`` section is checked by
+    `validate_policy_spec` when the weights are loaded."""
+    if not isinstance(meta, dict):
+        raise ValueError(f"{where} must be a JSON object, got {_type(meta)}")
+    if meta.get("format") != METADATA_FORMAT:
+        raise ValueError(f"{where} is not a {METADATA_FORMAT} file (format={_short(meta.get('format'))})")
+    version = meta.get("format_version", 1)
+    if isinstance(version, bool) or version not in METADATA_VERSIONS:
+        raise ValueError(f"{where}: format_version {_short(version)} is not one of {METADATA_VERSIONS}")
+    for key in ("role", "algo", "params", "dt", "max_time", "observation"):
+        if key not in meta:
+            raise ValueError(f"{where} lacks {key!r}")
+    role, algo = meta["role"], meta["algo"]
+    if not isinstance(role, str) or role not in ROLES:
+        raise ValueError(f"{where}: unknown role {_short(role)}; expected one of {ROLES}")
+    if not isinstance(algo, str) or algo.lower() not in ALGOS:
+        raise ValueError(f"{where}: unknown algorithm {_short(algo)}; expected one of {ALGOS}")
+    params_from_dict(meta["params"], f"{where}: 'params'")
+    for key in ("dt", "max_time"):
+        _number(meta[key], f"{where}: {key!r}", positive=True)
+    obs = meta["observation"]
+    if not isinstance(obs, dict):
+        raise ValueError(f"{where}: 'observation' must be an object (version, kind, fields), got {_type(obs)}")
+    fields = obs.get("fields")
+    if not isinstance(fields, list) or not all(isinstance(f, str) for f in fields):
+        raise ValueError(f"{where}: 'observation'['fields'] must be a list of names, got {_short(fields)}")
+    if isinstance(obs.get("version"), bool) or not isinstance(obs.get("version"), int):
+        raise ValueError(f"{where}: 'observation'['version'] must be an integer, got {_short(obs.get('version'))}")
+    start = meta.get("start_distribution")
+    if start is not None and not isinstance(start, dict):
+        raise ValueError(f"{where}: 'start_distribution' must be an object, got {_type(start)}")
+    if isinstance(start, dict) and start.get("r_max") is not None:
+        _number(start["r_max"], f"{where}: 'start_distribution'['r_max']", positive=True)
+    if "policy" in meta and not isinstance(meta["policy"], dict):
+        raise ValueError(f"{where}: 'policy' must be an object, got {_type(meta['policy'])}")
+    return {**meta, "algo": algo.lower()}
+
+
+def check_observation_layout(meta: dict[str, Any], role: str) -> None:
+    """Raise ValueError unless the model's role is ``role`` and its observation layout is the one this code
+    builds for it."""
+    if meta.get("role") != role:
+        raise ValueError(f"the model was trained as the {_short(meta.get('role'))}, not as the {role!r}")
+    want, got = observation_layout(role), meta.get("observation")
+    if not isinstance(got, dict):
+        raise ValueError(f"the model's metadata 'observation' must be an object, got {_type(got)}")
+    fields = got.get("fields")
+    if got.get("version") != want["version"] or not isinstance(fields, list) or fields != want["fields"]:
+        raise ValueError(
+            f"the model was trained on observation layout v{got.get('version')} {_short(fields)}, but this "
+            f"code builds v{want['version']} {want['fields']}: retrain it"
+        )
+
+
+def check_params(meta: dict[str, Any], params: GameParams, who: str) -> None:
+    """Raise ValueError unless ``params`` are the GameParams the model was trained for."""
+    trained = params_from_dict(meta["params"])
+    if trained != params:
+        raise ValueError(
+            f"{who}: the model was trained for {trained} but the game uses {params}; "
+            "a policy does not transfer between games: retrain it for these parameters"
+        )
+
+
+# --- the spaces of a role ------------------------------------------------------------------------------------
+
+
+def expected_spaces(meta: dict[str, Any]) -> tuple[Any, Any]:
+    """(observation space or None, action space) of the env a model of this metadata was trained in. The
+    observation space's bounds need the training start radius (``start_distribution.r_max``); without it
+    only its shape and dtype are known (None is returned)."""
+    role, params = meta["role"], params_from_dict(meta["params"])
+    max_time = float(meta["max_time"])
+    r_max = (meta.get("start_distribution") or {}).get("r_max")
+    obs_space = None
+    if r_max is not None:
+        if role == "evader":
+            obs_space = sp.evader_observation_space(params, max_time, float(r_max))
+        else:
+            obs_space = sp.pursuer_state_space(params, max_time, float(r_max))
+    action_space = sp.evader_action_space() if role == "evader" else sp.pursuer_action_space(params)
+    return obs_space, action_space
+
+
+def check_spaces(observation_space: Any, action_space: Any, meta: dict[str, Any], who: str) -> None:
+    """Raise ValueError unless the model's spaces are those of its role's env: observations of the role's
+    layout (shape (len(fields),), float32, the env's bounds when known) and the env's action Box."""
+    from gymnasium import spaces
+
+    role = meta["role"]
+    n_fields = len(observation_layout(role)["fields"])
+    want_obs, want_act = expected_spaces(meta)
+    for name, space in (("observation", observation_space), ("action", action_space)):
+        if not isinstance(space, spaces.Box):
+            raise ValueError(f"{who}: the model's {name} space must be a Box, got {space!r}")
+    if observation_space.shape != (n_fields,) or observation_space.dtype != np.float32:
+        raise ValueError(
+            f"{who}: the model observes {observation_space.shape} {observation_space.dtype}, but the {role}'s "
+            f"observation layout {observation_layout(role)['fields']} is ({n_fields},) float32"
+        )
+    if want_obs is not None and not _same_box(observation_space, want_obs):
+        raise ValueError(
+            f"{who}: the model's observation bounds [{observation_space.low}, {observation_space.high}] are not "
+            f"the {role} env's [{want_obs.low}, {want_obs.high}] for its params, max_time and start radius"
+        )
+    if not _same_box(action_space, want_act):
+        raise ValueError(
+            f"{who}: the model's action space {action_space} is not the {role} env's {want_act} "
+            f"for the params it was trained for"
+        )
+
+
+def _same_box(a: Any, b: Any) -> bool:
+    return (
+        a.shape == b.shape
+        and a.dtype == b.dtype
+        and np.array_equal(a.low, b.low)
+        and np.array_equal(a.high, b.high)
+    )
