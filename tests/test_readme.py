@@ -27,3 +27,13 @@ def test_readme_examples_run(index: int, tmp_path, monkeypatch) -> None:
 
 def test_the_readme_has_examples() -> None:
     assert len(readme_examples()) >= 5
+
+
+def test_the_pettingzoo_example_prints_what_its_comment_says(tmp_path, monkeypatch, capsys) -> None:
+    """The README's PettingZoo loop prints `False inf 20.0` (truncated, never captured), as its comment says."""
+    (block,) = [b for b in readme_examples() if "# False inf 20.0" in b]
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        exec(compile(block, "README.md PettingZoo example", "exec"), {})
+    assert capsys.readouterr().out.split() == ["False", "inf", "20.0"]

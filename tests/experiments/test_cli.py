@@ -81,7 +81,7 @@ def test_every_option_of_every_command_says_what_it_does_and_its_default(module:
         (["--dt", "0"], "argument --dt: expected a positive number, got '0'"),
         (["--max-time", "nan"], "argument --max-time: expected a positive number"),
         (["--evaders", "telepathic"], "unknown evader 'telepathic'"),
-        (["--pursuers", "visual-omni:magic"], "visual-omni:ESTIMATOR takes one of"),
+        (["--pursuers", "visual-omni:magic"], "visual-omni:ARG takes 'paper' or an estimator of"),
         (["--evader-model", "/nonexistent/model"], "no model at /nonexistent/model"),
     ],
 )
@@ -117,6 +117,8 @@ def test_league_out_must_be_a_folder_and_is_not_overwritten_silently(tmp_path, c
         (["train-pursuer", "--evader", "model:/nonexistent"], "no model at /nonexistent"),
         (["train-pursuer", "--gamma", "0"], "argument --gamma: expected a positive number"),
         (["train-evader", "--n-envs", "-2"], "argument --n-envs: expected a positive integer"),
+        # a fast evader is outside the game value's domain: refused before any training, not after it
+        (["train-evader", "--ve", "0.85", "--out", "/nonexistent/never-written"], "rho_v^2 (1 + rho_v^2 rho_d^2) < 1"),
     ],
 )
 def test_training_refuses_bad_arguments_in_one_line(argv: list[str], message: str, capsys) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
+from pursuit_env.game.value import check_domain
 from pursuit_env.params import GameParams
 
 ALGOS = ("ppo", "sac", "td3", "a2c")
@@ -76,6 +77,8 @@ class TrainConfig:
         if not (0 < self.gamma <= 1):
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
         Shaping.of(self.shaping, self.params)  # a non-negative weight or "value" (raises otherwise)
+        # the evaluation's regrets and the start pool need the game value: refuse before any training
+        check_domain(self.params, "training (its regrets are against the game value)")
         if not self.start_radius_max > sp.START_RADIUS_FACTOR * self.params.l:
             raise ValueError(f"start_radius_max must exceed 1.05 l, got {self.start_radius_max!r}")
 
