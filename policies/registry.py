@@ -13,7 +13,11 @@ def _visual(camera: str) -> Callable[[str | None], Any]:
     def make(arg: str | None) -> Any:
         from policies.visual import VisualPursuer
 
-        return VisualPursuer(camera=camera) if arg is None else VisualPursuer(camera=camera, estimator=arg)
+        if arg is None:
+            return VisualPursuer(camera=camera)
+        if arg == "paper":  # Algorithm 1 as printed (PAPER_PIPELINE)
+            return VisualPursuer(camera=camera, preset="paper")
+        return VisualPursuer(camera=camera, estimator=arg)
 
     return make
 
@@ -90,8 +94,9 @@ def _split(spec: str) -> tuple[str, str | None]:
 
 
 def make_pursuer(spec: str, *, trust_model: bool = False) -> Any:
-    """A pursuer from ``NAME[:ARG]``: feedback, open-loop, pure-pursuit, visual-conventional, visual-omni,
-    model:PATH. ``model:PATH`` loads the safe export (no code from the files runs); ``trust_model=True`` also
+    """A pursuer from ``NAME[:ARG]``: feedback, open-loop, pure-pursuit, visual-conventional, visual-omni
+    (``:paper`` for Algorithm 1 as printed, ``:ESTIMATOR`` for another estimator), model:PATH.
+    ``model:PATH`` loads the safe export (no code from the files runs); ``trust_model=True`` also
     loads SB3's own zip, which runs code from it (docs/models.md)."""
     name, arg = _split(spec)
     if name not in PURSUERS:
@@ -151,8 +156,8 @@ def _check_spec(spec: str, table: dict[str, Callable[..., Any]], role: str) -> N
     elif name.startswith("visual-"):
         from policies.visual import ESTIMATORS
 
-        if arg is not None and arg not in ESTIMATORS:
-            raise ValueError(f"{name}:ESTIMATOR takes one of {sorted(ESTIMATORS)}, got {arg!r}")
+        if arg is not None and arg not in ESTIMATORS and arg != "paper":
+            raise ValueError(f"{name}:ARG takes 'paper' or an estimator of {sorted(ESTIMATORS)}, got {arg!r}")
     elif arg is not None:
         raise ValueError(f"{role} {name!r} takes no argument, got {arg!r}")
 

@@ -54,6 +54,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
                 f"{EXPERIMENTS}.studies.sensing_ablation",
                 "today's visual pursuer under each option of the realistic sensing",
             ),
+            "paper-pipeline": (
+                f"{EXPERIMENTS}.studies.paper_pipeline",
+                "Algorithm 1 as printed: noise amplification, its causes, in play",
+            ),
         },
     ),
 }

@@ -22,7 +22,7 @@ Submodules (one job each):
 """
 
 from policies.visual.kalman import EvaderFilter, FilterConfig, line_of_sight_covariance
-from policies.visual.pursuer import DEFAULT_BOUNDARY_LAYER, VisualPursuer, join_truth
+from policies.visual.pursuer import DEFAULT_BOUNDARY_LAYER, PAPER_PIPELINE, VisualPursuer, join_truth
 from policies.visual.sensor import (
     DEFAULT_AUX_FRAMES,
     DEFAULT_NOISE,
@@ -45,6 +45,7 @@ from policies.visual.tracking import (
 __all__ = [
     "DEFAULT_AUX_FRAMES",
     "DEFAULT_BOUNDARY_LAYER",
+    "PAPER_PIPELINE",
     "DEFAULT_NOISE",
     "ESTIMATORS",
     "OVERLAP_MARGIN_PX",

@@ -42,6 +42,17 @@ DEFAULT_BOUNDARY_LAYER = 0.3
 """Half-width of the law's boundary layer about the universal surface, in units of ``bearing_std`` (one
 marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader games measured best (docs/visual.md)."""
 
+PAPER_PIPELINE: dict[str, Any] = {
+    "estimator": "svd",
+    "normalize": False,
+    "aux_frames": 1,
+    "filter": None,
+    "boundary_layer": 0.0,
+}
+"""``VisualPursuer(preset="paper")``: Algorithm 1 as printed, with only the errata's corrections: the linear SVD
+tensor of Eq. 24 on the raw 1D points (no normalization), one image per auxiliary view, no filter (the estimate
+of each frame drives Theorem 1 directly) and no boundary layer about the universal surface."""
+
 # --------------------------------------------------------------------------------------------------
 # The pursuer
 # --------------------------------------------------------------------------------------------------
@@ -68,6 +79,10 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         e_threshold: the transfer-error threshold of Algorithm 1 (rad).
         boundary_layer: half-width of the law's boundary layer about the universal surface in units of
             ``bearing_std`` (``feedback_control``; 0 for Theorem 1 exactly on the estimate).
+        normalize: the SVD estimators' Hartley-style normalization of the 1D points (the paper prints none).
+        preset: ``None`` (the project's pipeline, as set by the arguments) or ``"paper"``: Algorithm 1 as printed
+            (``PAPER_PIPELINE``: the raw SVD tensor, one frame per auxiliary view, no filter, no boundary layer),
+            which fixes those five arguments.
     """
 
     observation_kind = "visual"
@@ -88,7 +103,39 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         intrinsics: tuple[float, float] | str | None = None,
         e_threshold: float | None = None,
         boundary_layer: float = DEFAULT_BOUNDARY_LAYER,
+        normalize: bool = True,
+        preset: str | None = None,
     ) -> None:
+        if preset is not None:
+            if preset != "paper":
+                raise ValueError(f"VisualPursuer: preset must be None or 'paper', got {preset!r}")
+            given = {
+                "estimator": estimator,
+                "normalize": normalize,
+                "aux_frames": aux_frames,
+                "filter": filter,
+                "boundary_layer": boundary_layer,
+            }
+            defaults = {
+                "estimator": "constrained-linear",
+                "normalize": True,
+                "aux_frames": DEFAULT_AUX_FRAMES,
+                "filter": FilterConfig(),
+                "boundary_layer": DEFAULT_BOUNDARY_LAYER,
+            }
+            clash = sorted(k for k, v in given.items() if v != defaults[k] and v != PAPER_PIPELINE[k])
+            if clash:
+                raise ValueError(
+                    f"VisualPursuer: preset='paper' fixes {sorted(PAPER_PIPELINE)}, and {clash} were given other "
+                    "values: leave the preset out to set them one by one"
+                )
+            estimator, normalize = PAPER_PIPELINE["estimator"], PAPER_PIPELINE["normalize"]
+            aux_frames, filter = PAPER_PIPELINE["aux_frames"], PAPER_PIPELINE["filter"]  # noqa: A001
+            boundary_layer = PAPER_PIPELINE["boundary_layer"]
+        self.preset = preset
+        if not isinstance(normalize, bool):
+            raise ValueError(f"VisualPursuer: normalize must be a bool, got {normalize!r}")
+        self.normalize = normalize
         self.camera = _make_camera(camera)
         if isinstance(boundary_layer, bool) or not isinstance(boundary_layer, (int, float)) or not (
             math.isfinite(boundary_layer) and boundary_layer >= 0
@@ -139,7 +186,13 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         # The structured estimator's degenerate case is tested directly (coincides_with_auxiliary_view), so
         # Algorithm 1's transfer error is computed only for the paper's SVD tensor, which needs it.
         self.estimator = TrifocalEstimator(
-            self.d_e, self.d_i, method=method, refine=refine, report_transfer_error=method == "svd", **kwargs
+            self.d_e,
+            self.d_i,
+            method=method,
+            refine=refine,
+            report_transfer_error=method == "svd",
+            normalize=normalize,
+            **kwargs,
         )
         self.detector = MarkerDetector.from_pattern(self.pattern)
         self.tracker = MarkerTracker(self.detector)
@@ -150,6 +203,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
 
     def __repr__(self) -> str:
         kind = "conventional" if self.conventional else "omnidirectional"
+        if self.preset is not None:
+            return f"VisualPursuer(camera={kind!r}, preset={self.preset!r})"
         return f"VisualPursuer(camera={kind!r}, estimator={self.estimator_name!r})"
 
     def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:

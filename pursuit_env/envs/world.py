@@ -234,7 +234,9 @@ class PursuitWorld(Game):
         omega = (self.last_u[1] - self.last_u[0]) / (2.0 * self.params.b)
         frame = self.perception.render(self.pose, self.evader, self.heading, self.s_rng, omega)
         features = (
-            self.perception.features(self.pose, self.evader, self.heading) if self.sensing.exact_features else None
+            self.perception.features(self.pose, self.evader, self.heading, self.s_rng)
+            if self.sensing.exact_features
+            else None
         )
         delivered = self.stream.push((frame, features, self.t))
         if delivered is not None:

@@ -75,8 +75,9 @@ class Sensing:
         noise: image imperfections of every frame (`ImageNoise`: centroid noise, blur, dropped markers).
         aux_frames: frames the pursuer may take per auxiliary view (Algorithm 1's I1, I2 and the calibration
             views); it averages what it takes.
-        exact_features: hand the pursuer the exact pixel projections of the visible markers as well (the paper's
-            point features), next to the image.
+        exact_features: hand the pursuer the pixel projections of the visible markers as well (the paper's
+            point features), next to the image: exact, or with ``noise``'s ``pixel_std`` added (a noise sweep
+            of the paper's pipeline on its own terms).
         occlusion: markers hidden by the evader's own body are not drawn (`pursuit_env.cameras.body`).
         targets: copies of the marker target placed symmetrically around the body (Sec. 5's remedy), within
             the paper's target's width (`MarkerPattern.ring`); 1 = the paper's single target. The number of

@@ -117,8 +117,16 @@ class Perception:
             visible=visible,
         )
 
-    def features(self, pursuer_pose: np.ndarray, evader_position: np.ndarray, evader_heading: float) -> np.ndarray:
-        """Exact pixel projections (N, 2) of the markers, NaN for those out of view or hidden."""
+    def features(
+        self,
+        pursuer_pose: np.ndarray,
+        evader_position: np.ndarray,
+        evader_heading: float,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """Pixel projections (N, 2) of the markers, NaN for those out of view or hidden: exact, plus the image
+        noise's ``pixel_std`` when there is one (N x 2 normal draws from ``rng``, after the frame's own draws;
+        the paper's noise on its points, Sec. 6). Nothing else of the image noise applies to them."""
         Me, te = self.pattern.world_transform(
             float(evader_position[0]), float(evader_position[1]), float(evader_heading)
         )
@@ -127,6 +135,10 @@ class Perception:
         visible = self.visible(pursuer_pose, evader_position, evader_heading)
         if visible is not None:
             in_view = in_view & visible
+        if self.noise is not None and self.noise.pixel_std > 0:
+            if rng is None:
+                raise ValueError("noisy point features need an rng")
+            pixels = pixels + rng.normal(0.0, self.noise.pixel_std, pixels.shape)
         return np.where(in_view[:, None], pixels, np.nan)
 
     def initialization_views(self, rng: np.random.Generator | None) -> InitializationViews:
@@ -136,7 +148,7 @@ class Perception:
             return self.render(pose, AUX_EVADER_POSITION, AUX_EVADER_HEADING, rng)
 
         def features(pose: np.ndarray) -> np.ndarray:
-            return self.features(pose, AUX_EVADER_POSITION, AUX_EVADER_HEADING)
+            return self.features(pose, AUX_EVADER_POSITION, AUX_EVADER_HEADING, rng)
 
         return InitializationViews(
             camera=self.camera,

@@ -59,8 +59,11 @@ def format_start(start: Sequence[float]) -> str:
 
 
 TABLE_HEADER = (
-    "| experiment | set-up | start (x, y) | paper | ours, paper's pursuer | ours, state feedback | game value |"
+    "| experiment | set-up | start (x, y) | paper | ours, our pipeline for the set-up's pursuer | ours, state feedback "
+    "| game value |"
 )
+"""The visual rows' pursuer is the project's pipeline (the structured estimator, the filter, averaged auxiliary
+views, the boundary layer), not Algorithm 1 as printed (``VisualPursuer(preset="paper")``, docs/paper_pipeline.md)."""
 
 
 def table_row(d: dict[str, Any]) -> str:

@@ -139,8 +139,9 @@ def _triangulate3(dx: NDArray, dy: NDArray, pose: Pose, d_i: float) -> tuple[NDA
 class _Core:
     """What the auxiliary views fix once (Algorithm 1, initialization), and the per-frame solvers."""
 
-    def __init__(self, u: NDArray, v: NDArray, d_i: float) -> None:
+    def __init__(self, u: NDArray, v: NDArray, d_i: float, normalize: bool = True) -> None:
         self.d_i = d_i
+        self.normalize = normalize  # Hartley-style normalization of the SVD path's points (estimate_tensor_svd)
         self.g12 = np.stack([np.sum(u * u, axis=1), np.sum(v * v, axis=1)])
         self.dirs12 = np.stack([u, v]) / np.sqrt(self.g12)[..., None]
         self.u, self.v = u, v
@@ -162,7 +163,7 @@ class _Core:
         tensor too for method "svd" (None otherwise)."""
         T = None
         if method == "svd":
-            T = estimate_tensor_svd(self.u[sel], self.v[sel], w)
+            T = estimate_tensor_svd(self.u[sel], self.v[sel], w, normalize=self.normalize)
             pose = poses_from_tensor(T, self.d_i)[0]
         else:
             A = w[:, :1] * self.M0[sel] + w[:, 1:] * self.M1[sel]

@@ -64,6 +64,8 @@ class TrifocalEstimator:
     ``ok=False``; the constrained estimate stays valid there (the known C1-C2 geometry removes the
     degeneracy) and only reports ``degenerate=True``; ``report_transfer_error=False`` skips computing E for
     it (E is then NaN: a caller that tests the degenerate configuration itself saves ~20 % per frame).
+    ``normalize``: the SVD path's Hartley-style normalization of each view's 1D points
+    (`estimate_tensor_svd`); the paper prints none, ``False`` is its estimator as printed.
     """
 
     def __init__(
@@ -76,6 +78,7 @@ class TrifocalEstimator:
         joint: bool = True,
         e_threshold: float = DEFAULT_E_THRESHOLD,
         report_transfer_error: bool = True,
+        normalize: bool = True,
     ) -> None:
         _check_distance(d_e, "d_e")
         _check_distance(d_i, "d_i")
@@ -89,6 +92,9 @@ class TrifocalEstimator:
         self.method, self.refine, self.iterations, self.joint = method, bool(refine), iterations, joint
         self.e_threshold = float(e_threshold)
         self.report_transfer_error = bool(report_transfer_error)
+        if not isinstance(normalize, bool):
+            raise ValueError(f"normalize must be a bool, got {normalize!r}")
+        self.normalize = normalize
         self.min_points = MIN_POINTS_SVD if method == "svd" else MIN_POINTS_CONSTRAINED
         self._n: int | None = None
         # the default per-frame case (Eq. 26 linear estimate, no E): a path with fewer numpy calls
@@ -117,7 +123,7 @@ class TrifocalEstimator:
                 f"initialize needs at least {self.min_points} markers seen in both auxiliary views, "
                 f"got {int(usable.sum())}"
             )
-        self._core = _Core(u[usable], v[usable], self.d_i)
+        self._core = _Core(u[usable], v[usable], self.d_i, self.normalize)
         self._usable = usable
         self._all_usable = bool(usable.all())
         self._n = u.shape[0]
