@@ -1,7 +1,7 @@
 import numpy as np
 
 from pursuit_env import GameParams
-from pursuit_env.experiments import speed
+from pursuit_env.experiments import speed, speed_peers
 
 
 def test_batched_rate_counts_game_steps():
@@ -57,7 +57,7 @@ def test_mpe2_peer_is_found_whatever_its_version():
 
 
 def test_a_missing_peer_is_not_measured_never_met(monkeypatch):
-    monkeypatch.setattr(speed, "MPE2_TAG_VERSIONS", ("simple_tag_v999",))  # an mpe2 without the env
+    monkeypatch.setattr(speed_peers, "MPE2_TAG_VERSIONS", ("simple_tag_v999",))  # an mpe2 without the env
     assert speed.mpe2_tag() is None and speed.mpe2_env(True) is None
     row = {
         "figure": "parallel env, state obs",
