@@ -58,6 +58,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
                 f"{EXPERIMENTS}.studies.paper_pipeline",
                 "Algorithm 1 as printed: noise amplification, its causes, in play",
             ),
+            "visual-ablation": (
+                f"{EXPERIMENTS}.studies.visual_ablation",
+                "from Algorithm 1 as printed to the default pursuer, under each sensing preset",
+            ),
         },
     ),
 }
