@@ -36,6 +36,7 @@ from pursuit_env.params import GameParams
 from pursuit_env.sensing import InitializationViews, VisualObservation
 from pursuit_env.vision.calibration import RefinedCalibration
 from pursuit_env.vision.detection import MarkerDetector, MarkerTracker
+from pursuit_env.vision.pattern_pose import PatternPoseEstimator
 from pursuit_env.vision.trifocal import TrifocalEstimator
 
 DEFAULT_BOUNDARY_LAYER = 0.3
@@ -66,7 +67,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             "omnidirectional", or a camera model.
         estimator: a name of ``ESTIMATORS``: "constrained-linear" (default: the Eq. 26-structured estimate,
             as accurate in play as with Gauss-Newton and 3x faster), "constrained" (+ Gauss-Newton), "svd"
-            (the paper's), "svd-refined".
+            (the paper's), "svd-refined", "pattern" (the pose fitted to the markers seen, given the pattern:
+            survives occlusion and several targets).
         pattern: the evader's marker pattern (default: ``MarkerPattern()``, 0.9 m, 9 markers).
         noise: image noise of the sensor (default 0.5 px; ``None`` for noise-free images).
         d_e, d_i: Algorithm 1's distances: I2 at d_e, I1 at d_e + d_i in front of the evader (1 m, 1 m).
@@ -185,7 +187,19 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         kwargs: dict[str, Any] = {} if e_threshold is None else {"e_threshold": float(e_threshold)}
         # The structured estimator's degenerate case is tested directly (coincides_with_auxiliary_view), so
         # Algorithm 1's transfer error is computed only for the paper's SVD tensor, which needs it.
-        self.estimator = TrifocalEstimator(
+        if method == "pattern":
+            self.estimator = PatternPoseEstimator(self.pattern.body_points[:, :2])
+        else:
+            self.estimator = self._trifocal(method, refine, normalize, kwargs)
+        self.detector = MarkerDetector.from_pattern(self.pattern)
+        self.tracker = MarkerTracker(self.detector)
+        self.filter = EvaderFilter(filter) if filter is not None else None
+        self._aux_key: tuple | None = None
+        self.views: InitializationViews | None = None
+        self._initialized = False
+
+    def _trifocal(self, method: str, refine: bool, normalize: bool, kwargs: dict[str, Any]) -> TrifocalEstimator:
+        return TrifocalEstimator(
             self.d_e,
             self.d_i,
             method=method,
@@ -194,12 +208,6 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             normalize=normalize,
             **kwargs,
         )
-        self.detector = MarkerDetector.from_pattern(self.pattern)
-        self.tracker = MarkerTracker(self.detector)
-        self.filter = EvaderFilter(filter) if filter is not None else None
-        self._aux_key: tuple | None = None
-        self.views: InitializationViews | None = None
-        self._initialized = False
 
     def __repr__(self) -> str:
         kind = "conventional" if self.conventional else "omnidirectional"
@@ -226,14 +234,17 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         when self-calibrating) taken from ``views``; unless self-calibrating, the pursuer is given its camera's
         model (``views.camera``: the intrinsics of a calibrated robot, its radial distortion included)."""
         if views.pattern != self.pattern:
-            if views.pattern.targets != 1:
+            if views.pattern.targets != 1 and self.estimator.method != "pattern":
                 raise ValueError(
                     f"VisualPursuer estimates from one target; the world's evader carries {views.pattern.targets} "
-                    "copies (MarkerPattern.ring): use a single-target sensing (Sensing.preset(..., targets=1))"
+                    "copies (MarkerPattern.ring): use estimator='pattern', which reads them all, or a single-target "
+                    "sensing (Sensing.preset(..., targets=1))"
                 )
             self.pattern = views.pattern  # the evader's markers as the world has them
             self.detector = MarkerDetector.from_pattern(self.pattern)
             self.tracker = MarkerTracker(self.detector)
+            if self.estimator.method == "pattern":
+                self.estimator = PatternPoseEstimator(self.pattern.body_points[:, :2])
         if self.self_calibrate and isinstance(views.camera, PinholeCamera) and views.camera.is_distorted:
             raise ValueError(
                 "VisualPursuer: self-calibration (Faugeras et al. 2000) models a distortion-free camera, and the "
@@ -262,6 +273,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
     def _initialize(self) -> None:
         self.initialize(self._init_rng)
         self._sigma_b = self.bearing_std
+        if self.estimator.method == "pattern":
+            self.estimator.bearing_std = self._sigma_b
         self._boundary_layer_rad = self.boundary_layer * self._sigma_b
         self._initialized = True
 

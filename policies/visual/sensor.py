@@ -239,4 +239,8 @@ class SensorMixin:
         self._aux_seen = np.isfinite(self.aux_bearings)
         self._aux_filled = np.where(self._aux_seen, self.aux_bearings, 0.0)
         self._aux_counts = self._aux_seen.sum(axis=1)
-        self.estimator.initialize(u, v)
+        try:
+            self.estimator.initialize(u, v)
+            self.initialization_failure = ""
+        except ValueError as err:  # too few markers in the views: the episode runs on bearings only
+            self.initialization_failure = str(err)

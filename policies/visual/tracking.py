@@ -29,9 +29,12 @@ ESTIMATORS: dict[str, tuple[str, bool]] = {
     "constrained-linear": ("constrained", False),
     "svd": ("svd", False),
     "svd-refined": ("svd", True),
+    "pattern": ("pattern", False),
 }
 """Estimator names: the Eq. 26-constrained tensor with Gauss-Newton, without it (the default), the paper's plain
-SVD tensor (Eqs. 24-28), and the SVD tensor followed by Gauss-Newton."""
+SVD tensor (Eqs. 24-28), the SVD tensor followed by Gauss-Newton, and "pattern": the pose fitted to whichever
+markers are seen, given the known pattern (`pursuit_env.vision.pattern_pose`; no auxiliary views needed, so it
+survives occlusion and several targets)."""
 
 # Status codes of one frame (episode record "status"); what the pursuer does in each case.
 STATUS_OK = 0  # estimate accepted: Theorem 1 on the filtered state
@@ -92,7 +95,9 @@ class TrackingMixin:
         raw: tuple[float, float] = nan2
         E = math.nan
         min_points = self.estimator.min_points
-        if n_visible >= min_points and self.coincides_with_auxiliary_view(w):
+        if not self.estimator.initialized:  # the auxiliary views showed too few markers: bearings only
+            status = STATUS_FEW_MARKERS if n_visible > 0 else STATUS_OUT_OF_VIEW
+        elif n_visible >= min_points and self.estimator.method != "pattern" and self.coincides_with_auxiliary_view(w):
             status = STATUS_DEGENERATE
         elif n_visible >= min_points:
             res = self._estimate(pixels, w, visible, n_visible)

@@ -82,6 +82,17 @@ def test_the_v1_ids_are_the_sensing_world_and_v0_is_kept() -> None:
     assert pettingzoo.make("parallel", PARALLEL_V1_ID, sensing="paper").world.sensing.name == "paper"
 
 
+def test_evader_v1_resets_and_plays_when_the_initialization_views_show_too_few_markers() -> None:
+    """Seed 12: the realistic world's initialization views show 3 markers common to I1 and I2 (occlusion), fewer
+    than the trifocal tensor needs. The visual pursuer then plays on bearings; reset and step do not raise."""
+    env = gym.make("PursuitEvasion/Evader-v1")
+    env.reset(seed=12)
+    assert "at least 4 markers" in env.unwrapped.pursuer.initialization_failure
+    env.action_space.seed(0)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+
+
 def test_official_checkers_on_the_v1_pettingzoo_id() -> None:
     from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 

@@ -13,7 +13,8 @@ def _config(vp: VisualPursuer) -> tuple:
 def test_each_step_adds_one_thing_from_the_paper_to_the_default() -> None:
     configs = [_config(VisualPursuer("conventional", **kw)) for _, kw in va.STEPS]
     assert configs[0] == ("svd", False, 1, False, 0.0)  # Algorithm 1 as printed
-    assert configs[-1] == _config(VisualPursuer("conventional"))  # the project's default
+    assert configs[-2] == _config(VisualPursuer("conventional"))  # the project's default
+    assert configs[-1] == ("pattern", *configs[-2][1:])  # ... with the pattern estimator
     for before, after in zip(configs, configs[1:], strict=False):
         changed = [k for k, (a, b) in enumerate(zip(before, after, strict=True)) if a != b]
         # the structured estimator replaces the SVD and its normalization flag stops mattering: one step

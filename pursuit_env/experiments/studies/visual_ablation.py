@@ -9,7 +9,9 @@ Steps (each adds one thing to the one above it; `VisualPursuer` arguments):
 4. + averaged auxiliary views (400 frames asked for; the world gives at most its ``aux_frames``: 1 under
    "paper", 400 under "ideal", 30 under "realistic");
 5. + the Kalman filter on the pursuer's odometry;
-6. + the boundary layer about the universal surface: the project's default pursuer.
+6. + the boundary layer about the universal surface: the project's default pursuer;
+7. the pose fitted to whichever markers are seen, given the pattern (``estimator="pattern"``), in place of the
+   trifocal tensor: no auxiliary views needed, so it survives self-occlusion.
 
 Worlds: the "paper" sensing (exact point projections), the "ideal" one with the league's reference 0.5 px noise,
 and the "realistic" one; both cameras; the optimal and the unpredictable evader; the paper's Sec. 6.2 / 6.3
@@ -38,6 +40,7 @@ STEPS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("+ averaged auxiliary views", {"estimator": "constrained-linear", "aux_frames": 400, **BARE}),
     ("+ filter", {"estimator": "constrained-linear", "aux_frames": 400, "boundary_layer": 0.0}),
     ("+ boundary layer (default pursuer)", {}),
+    ("+ pattern estimator", {"estimator": "pattern"}),
 )
 """The ablation's pursuers, as `VisualPursuer` keyword arguments."""
 WORLDS = ("paper", "ideal + 0.5 px", "realistic")

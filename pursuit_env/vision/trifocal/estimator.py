@@ -109,8 +109,10 @@ class TrifocalEstimator:
         """Store the auxiliary views C1 (u) and C2 (v) (n, 2); NaN rows mark markers not seen there.
 
         Pre-computes what does not change: unit rays and weights, the pattern triangulated from
-        C1/C2 (for the twin and the refinement's start) and the products u_i v_j of Eq. 24.
+        C1/C2 (for the twin and the refinement's start) and the products u_i v_j of Eq. 24. A failed
+        initialization (a ValueError) leaves the estimator uninitialized, whatever it held before.
         """
+        self._n = None
         u = _as_points(u1_points, "u1_points", allow_nan=True)
         v = _as_points(u2_points, "u2_points", allow_nan=True)
         if u.shape != v.shape:

@@ -308,3 +308,55 @@ def test_the_pursuer_adopts_the_worlds_single_target_and_refuses_several() -> No
     with pytest.raises(ValueError, match="estimates from one target.*carries 4 copies"):
         simulate(VisualPursuer("omnidirectional", aux_frames=AUX), OptimalEvader(), (1.5, 0.75), seed=0,
                  max_time=0.1, sensing=Sensing.preset("ideal", targets=4))
+
+
+def test_too_few_markers_in_the_auxiliary_views_leaves_the_pursuer_on_bearings_not_crashed() -> None:
+    """Under occlusion and distractors the initialization views can show fewer markers than the estimator
+    needs: the episode then runs on the markers' bearings (Theorem 1 on the predicted range), no exception."""
+    vp = VisualPursuer("conventional", aux_frames=1)
+    vp.reset(PARAMS, np.random.default_rng(0), 0.01)
+    black = np.zeros((480, 640, 3), np.uint8)
+    vp.receive_initialization(InitializationViews(vp.camera, vp.pattern, 1, render=lambda pose: black))
+    assert "at least 4 markers" in vp.initialization_failure and not vp.estimator.initialized
+    img = vp.sensor.render(np.array([0.0, 0.0, math.pi / 2]), np.array([0.5, 2.5]), 0.3, np.random.default_rng(2))
+    u = vp.act(img)
+    assert np.all(np.isfinite(u)) and vp._log["status"][-1] == STATUS_FEW_MARKERS
+    # the next episode with good views estimates again
+    vp.reset(PARAMS, np.random.default_rng(1), 0.01)
+    vp.initialize_standalone()
+    assert vp.initialization_failure == "" and vp.estimator.initialized
+
+
+def test_the_pattern_estimator_estimates_through_occlusion() -> None:
+    """estimator="pattern" fits the pose to whichever markers are seen, given the pattern: under self-occlusion,
+    where the trifocal tensor loses the markers common to the auxiliary views, it still captures."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    from pursuit_env.sensing import IDEAL  # noqa: PLC0415
+
+    occluded = replace(IDEAL, noise=N05, occlusion=True)
+    start = (0.9, 2.6)
+    default = simulate(VisualPursuer("conventional", aux_frames=AUX), OptimalEvader(), start, seed=0,
+                       sensing=occluded, max_time=8.0)
+    pattern = simulate(VisualPursuer("conventional", estimator="pattern", aux_frames=AUX), OptimalEvader(), start,
+                       seed=0, sensing=occluded, max_time=8.0)
+    law = simulate(FeedbackPursuer(), OptimalEvader(), start, seed=0)
+    assert not default.captured
+    assert pattern.captured and pattern.capture_time < law.capture_time + 0.3
+
+
+def test_four_targets_and_the_pattern_estimator_make_occlusion_cost_nothing() -> None:
+    """Sec. 5's remedy: with copies of the target around the body the pattern fit always sees markers of one."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    from pursuit_env.game.value import game_value  # noqa: PLC0415
+    from pursuit_env.sensing import IDEAL  # noqa: PLC0415
+
+    world = replace(IDEAL, noise=N05, occlusion=True, targets=4)
+    start = (0.9, 2.6)
+    ep = simulate(VisualPursuer("omnidirectional", estimator="pattern", aux_frames=AUX), OptimalEvader(), start,
+                  seed=0, sensing=world, max_time=8.0)
+    assert ep.captured and ep.capture_time - float(game_value(*start)) < 0.03
+    with pytest.raises(ValueError, match="estimates from one target"):
+        simulate(VisualPursuer("omnidirectional", aux_frames=AUX), OptimalEvader(), start, seed=0, sensing=world,
+                 max_time=0.1)
