@@ -233,10 +233,14 @@ def markdown_table(summary: Sequence[PairSummary]) -> str:
         "| mean regret (s) | max regret (s) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    def num(value: float, spec: str) -> str:  # no capture: no time, no regret
+        return format(value, spec) if math.isfinite(value) else "-"
+
     for s in summary:
         lines.append(
-            f"| {s.pursuer} | {s.evader} | {s.games} | {100 * s.capture_rate:.0f} % | {s.mean_time:.2f} | "
-            f"{s.p95_time:.2f} | {s.max_time:.2f} | {s.mean_regret:+.3f} | {s.max_regret:+.3f} |"
+            f"| {s.pursuer} | {s.evader} | {s.games} | {100 * s.capture_rate:.0f} % | {num(s.mean_time, '.2f')} | "
+            f"{num(s.p95_time, '.2f')} | {num(s.max_time, '.2f')} | {num(s.mean_regret, '+.3f')} | "
+            f"{num(s.max_regret, '+.3f')} |"
         )
     return "\n".join(lines)
 

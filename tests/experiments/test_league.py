@@ -53,6 +53,9 @@ def test_an_escape_counts_in_the_capture_rate():
     ]
     (s,) = league.summarize(rows, ["p"], ["e"])
     assert s.capture_rate == 0.5 and s.mean_time == 2.0 and s.max_regret == pytest.approx(0.1)
+    (none,) = league.summarize(rows[1:], ["p"], ["e"])
+    row = league.markdown_table([none]).splitlines()[-1]
+    assert row == "| p | e | 1 | 0 % | - | - | - | - | - |"  # no capture: no time, no regret (not "+nan")
 
 
 def test_cli_league(tmp_path, capsys):
