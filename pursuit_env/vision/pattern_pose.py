@@ -25,6 +25,8 @@ MIN_POINTS_PATTERN = 3
 GATE = 4.0
 """Outlier test: a fit whose rms residual exceeds GATE x the bearing noise drops its worst marker and refits
 (keeping one marker more than the minimum); one still above 3 GATE x the noise is refused."""
+STEP_TOL = 1e-7
+"""The fit stops when a step moves the pose by less than this (m, rad): far below any noise it sees."""
 ACQUISITION_HEADINGS = 8
 """Body headings tried when there is no previous pose."""
 
@@ -68,6 +70,8 @@ def fit_pose(
     for _ in range(iterations):
         H = J.T @ J
         g = J.T @ res
+        if np.max(np.abs(g)) < 1e-14:  # already at the minimum (an exact fit)
+            break
         try:
             step = np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), -g)
         except np.linalg.LinAlgError:
@@ -78,13 +82,14 @@ def fit_pose(
         r2, J2 = _residuals_and_jacobian(trial, markers_xy, bearings)
         c2 = float(r2 @ r2)
         if c2 < cost:
+            done = np.max(np.abs(step)) < STEP_TOL or cost - c2 < 1e-9 * cost
             state, res, J, cost = trial, r2, J2, c2
             lam = max(lam * 0.3, 1e-9)
-            if np.max(np.abs(step)) < 1e-10:
+            if done:
                 break
         else:
             lam *= 10.0
-            if lam > 1e6:
+            if lam > 1e6 or np.max(np.abs(step)) < STEP_TOL:  # at the minimum: a tiny step that does not help
                 break
     return state, math.sqrt(cost / max(len(bearings), 1))
 
