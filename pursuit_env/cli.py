@@ -62,6 +62,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
                 f"{EXPERIMENTS}.studies.visual_ablation",
                 "from Algorithm 1 as printed to the default pursuer, under each sensing preset",
             ),
+            "pattern-estimator": (
+                f"{EXPERIMENTS}.studies.pattern_estimator",
+                "the pattern estimator vs the trifocal tensor through occlusion and with several targets",
+            ),
         },
     ),
 }

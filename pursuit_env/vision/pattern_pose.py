@@ -131,7 +131,7 @@ class PatternPoseEstimator:
     def reset(self) -> None:
         self._last = None
 
-    def _starts(self, t: NDArray[np.float64], mxy: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    def _starts(self, t: NDArray[np.float64]) -> list[NDArray[np.float64]]:
         if self._last is not None:
             return [self._last]
         mean = math.atan2(float(np.mean(np.sin(t))), float(np.mean(np.cos(t))))
@@ -153,7 +153,7 @@ class PatternPoseEstimator:
         t = np.arctan2(w[seen, 0], w[seen, 1])
         mxy = self.markers_xy[seen]
         best: tuple[NDArray[np.float64], float] | None = None
-        for start in self._starts(t, mxy):
+        for start in self._starts(t):
             state, rms = fit_pose(t, mxy, start)
             if best is None or rms < best[1]:
                 best = (state, rms)
