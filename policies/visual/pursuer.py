@@ -188,9 +188,17 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         # The structured estimator's degenerate case is tested directly (coincides_with_auxiliary_view), so
         # Algorithm 1's transfer error is computed only for the paper's SVD tensor, which needs it.
         if method == "pattern":
-            self.estimator = PatternPoseEstimator(self.pattern.body_points[:, :2])
+            self.estimator = self._pattern_estimator()
         else:
-            self.estimator = self._trifocal(method, refine, normalize, kwargs)
+            self.estimator = TrifocalEstimator(
+                self.d_e,
+                self.d_i,
+                method=method,
+                refine=refine,
+                report_transfer_error=method == "svd",
+                normalize=normalize,
+                **kwargs,
+            )
         self.detector = MarkerDetector.from_pattern(self.pattern)
         self.tracker = MarkerTracker(self.detector)
         self.filter = EvaderFilter(filter) if filter is not None else None
@@ -198,16 +206,9 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         self.views: InitializationViews | None = None
         self._initialized = False
 
-    def _trifocal(self, method: str, refine: bool, normalize: bool, kwargs: dict[str, Any]) -> TrifocalEstimator:
-        return TrifocalEstimator(
-            self.d_e,
-            self.d_i,
-            method=method,
-            refine=refine,
-            report_transfer_error=method == "svd",
-            normalize=normalize,
-            **kwargs,
-        )
+    def _pattern_estimator(self) -> PatternPoseEstimator:
+        """The pattern fit for the pursuer's pattern (the markers' top-view positions in the body frame)."""
+        return PatternPoseEstimator(self.pattern.body_points[:, :2])
 
     def __repr__(self) -> str:
         kind = "conventional" if self.conventional else "omnidirectional"
@@ -244,7 +245,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             self.detector = MarkerDetector.from_pattern(self.pattern)
             self.tracker = MarkerTracker(self.detector)
             if self.estimator.method == "pattern":
-                self.estimator = PatternPoseEstimator(self.pattern.body_points[:, :2])
+                self.estimator = self._pattern_estimator()
         if self.self_calibrate and isinstance(views.camera, PinholeCamera) and views.camera.is_distorted:
             raise ValueError(
                 "VisualPursuer: self-calibration (Faugeras et al. 2000) models a distortion-free camera, and the "

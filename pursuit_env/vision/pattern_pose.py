@@ -31,24 +31,27 @@ ACQUISITION_HEADINGS = 8
 """Body headings tried when there is no previous pose."""
 
 
+def _marker_positions(
+    state: NDArray[np.float64], mxy: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float]:
+    """Camera-frame (X, Y) of the markers of an evader at ``state`` = (x, y, psi), and cos psi, sin psi."""
+    x, y, psi = state
+    c, s = math.cos(psi), math.sin(psi)
+    return x + mxy[:, 0] * s + mxy[:, 1] * c, y - mxy[:, 0] * c + mxy[:, 1] * s, c, s
+
+
 def marker_bearings(state: NDArray[np.float64], markers_xy: NDArray[np.float64]) -> NDArray[np.float64]:
     """Bearings (N,) from the camera of markers at body-frame top-view positions (N, 2) of an evader at
     ``state`` = (x, y, psi) in the camera's frame (body x maps to (sin psi, -cos psi), body y to (cos psi, sin psi),
     as `MarkerPattern.world_transform`)."""
-    x, y, psi = state
-    c, s = math.cos(psi), math.sin(psi)
-    X = x + markers_xy[:, 0] * s + markers_xy[:, 1] * c
-    Y = y - markers_xy[:, 0] * c + markers_xy[:, 1] * s
+    X, Y, _, _ = _marker_positions(state, markers_xy)
     return np.arctan2(X, Y)
 
 
 def _residuals_and_jacobian(
     state: NDArray[np.float64], mxy: NDArray[np.float64], t: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    x, y, psi = state
-    c, s = math.cos(psi), math.sin(psi)
-    X = x + mxy[:, 0] * s + mxy[:, 1] * c
-    Y = y - mxy[:, 0] * c + mxy[:, 1] * s
+    X, Y, c, s = _marker_positions(state, mxy)
     d2 = X * X + Y * Y
     res = np.angle(np.exp(1j * (np.arctan2(X, Y) - t)))  # wrapped to (-pi, pi]
     dX, dY = Y / d2, -X / d2  # d t / d X, d t / d Y
@@ -105,7 +108,6 @@ class PatternPoseEstimator:
     """
 
     method = "pattern"
-    refine = False
 
     def __init__(self, markers_xy: NDArray[np.float64], bearing_std: float = 1e-3) -> None:
         mxy = np.asarray(markers_xy, dtype=float)
