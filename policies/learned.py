@@ -31,6 +31,7 @@ from policies.model_io import (
     UntrustedModelError,
     check_observation_layout,
     check_params,
+    controls_body,
     export_policy,
     export_safe,
     load_metadata,
@@ -105,13 +106,33 @@ class LearnedEvader(_Learned):
 
     ``act`` builds the (9,) observation of `spaces.EVADER_OBS_FIELDS` from the simulator's dict (with the
     training max_time for the time fraction) and returns the model's velocity (reduced frame, |v| <= Ve).
+    A model trained with ``evader_body="controlled"`` (`PursuitEvasion/Evader-v1`, its metadata's
+    ``evader_body``) turns its own body: it also observes `spaces.EVADER_BODY_OBS_FIELDS` and returns
+    (vx, vy, body rate in rad/s); its ``evader_body`` attribute tells `simulate` to play it in that mode.
     """
 
     role = "evader"
 
+    @property
+    def evader_body(self) -> str:
+        """The body mode the model was trained in ("controlled": it turns its body; else "velocity")."""
+        return "controlled" if controls_body(self.metadata) else "velocity"
+
     def act(self, observation: dict[str, Any]) -> np.ndarray:
         vec = sp.evader_observation_vector(observation, self.params, self.max_time)
-        return sp.evader_action_to_velocity(self.predict(vec), self.params, "LearnedEvader")
+        if not controls_body(self.metadata):
+            return sp.evader_action_to_velocity(self.predict(vec), self.params, "LearnedEvader")
+        if "body_heading" not in observation:
+            raise ValueError("LearnedEvader: this model turns its body; the observation lacks 'body_heading'")
+        pose, evader = observation["pursuer_pose"], observation["evader_position"]
+        body = sp.body_relative_heading(
+            (float(pose[0]), float(pose[1]), float(pose[2])),
+            (float(evader[0]), float(evader[1])),
+            float(observation["body_heading"]),
+        )
+        vec = np.append(vec, np.array(body, dtype=np.float32))
+        v, rate = sp.evader_action(self.predict(vec), self.params, "LearnedEvader", controlled=True)
+        return np.array([v[0], v[1], rate])
 
 
 class LearnedPursuer(_Learned):

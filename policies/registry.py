@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from policies import evaders, pursuers
-from policies.batched import BatchFeedbackPursuer, BatchRandomEvader
+from policies import evaders, pursuers, sensing_evaders
+from policies.batched import BatchFeedbackPursuer, BatchOptimalEvader, BatchRandomEvader
 
 
 def _visual(camera: str) -> Callable[[str | None], Any]:
@@ -15,8 +15,8 @@ def _visual(camera: str) -> Callable[[str | None], Any]:
 
         if arg is None:
             return VisualPursuer(camera=camera)
-        if arg == "paper":  # Algorithm 1 as printed (PAPER_PIPELINE)
-            return VisualPursuer(camera=camera, preset="paper")
+        if arg in ("paper", "robust"):  # Algorithm 1 as printed (PAPER_PIPELINE); ROBUST_PIPELINE
+            return VisualPursuer(camera=camera, preset=arg)
         return VisualPursuer(camera=camera, estimator=arg)
 
     return make
@@ -72,6 +72,10 @@ EVADERS: dict[str, Callable[[str | None], Any]] = {
     "universal-juke": _no_arg(evaders.UniversalJukeEvader),
     "barrier-hugger": _no_arg(evaders.BarrierHuggerEvader),
     "unpredictable": _no_arg(evaders.UnpredictableEvader),
+    "body-turner": _no_arg(sensing_evaders.BodyTurnEvader),
+    "fov-edge": _no_arg(sensing_evaders.FovEdgeEvader),
+    "long-range": _no_arg(sensing_evaders.LongRangeEvader),
+    "switch-hider": _no_arg(sensing_evaders.SwitchHiderEvader),
     "model": _model_evader,
 }
 
@@ -85,6 +89,10 @@ SCRIPTED_EVADERS = (
     "barrier-hugger",
 )
 
+SENSING_ADVERSARIES = ("body-turner", "fov-edge", "long-range", "switch-hider")
+"""Evaders that attack the pursuer's camera (`policies.sensing_evaders`), not in the league's default
+`SCRIPTED_EVADERS`: against the state law they are merely suboptimal (or optimal) evaders."""
+
 
 def _split(spec: str) -> tuple[str, str | None]:
     if not isinstance(spec, str) or not spec:
@@ -95,7 +103,8 @@ def _split(spec: str) -> tuple[str, str | None]:
 
 def make_pursuer(spec: str, *, trust_model: bool = False) -> Any:
     """A pursuer from ``NAME[:ARG]``: feedback, open-loop, pure-pursuit, visual-conventional, visual-omni
-    (``:paper`` for Algorithm 1 as printed, ``:ESTIMATOR`` for another estimator), model:PATH.
+    (``:paper`` for Algorithm 1 as printed, ``:robust`` for the pursuer built for the realistic sensing,
+    ``:ESTIMATOR`` for another estimator), model:PATH.
     ``model:PATH`` loads the safe export (no code from the files runs); ``trust_model=True`` also
     loads SB3's own zip, which runs code from it (docs/models.md)."""
     name, arg = _split(spec)
@@ -108,7 +117,9 @@ def make_pursuer(spec: str, *, trust_model: bool = False) -> Any:
 
 def make_evader(spec: str, *, trust_model: bool = False) -> Any:
     """An evader from ``NAME[:ARG]``: optimal, random, straight:HEADING, dispersal-juke, universal-juke,
-    barrier-hugger, model:PATH. ``trust_model`` as in `make_pursuer`."""
+    barrier-hugger, unpredictable, the sensing adversaries (`SENSING_ADVERSARIES`: body-turner, fov-edge,
+    long-range, switch-hider; they declare ``evader_body = "controlled"``), model:PATH. ``trust_model`` as in
+    `make_pursuer`."""
     name, arg = _split(spec)
     if name not in EVADERS:
         raise ValueError(f"unknown evader {name!r}; choose from {sorted(EVADERS)}")
@@ -119,7 +130,10 @@ def make_evader(spec: str, *, trust_model: bool = False) -> Any:
 
 BATCH_PURSUERS: dict[str, Callable[[str | None], Any]] = {"feedback": _no_arg(BatchFeedbackPursuer)}
 """Batched pursuers for the native vector env (`pursuit_env.envs.vector.BatchPolicy`)."""
-BATCH_EVADERS: dict[str, Callable[[str | None], Any]] = {"random": _no_arg(BatchRandomEvader)}
+BATCH_EVADERS: dict[str, Callable[[str | None], Any]] = {
+    "random": _no_arg(BatchRandomEvader),
+    "optimal": _no_arg(BatchOptimalEvader),
+}
 """Batched evaders for the native vector env."""
 
 
@@ -132,7 +146,7 @@ def make_batch_pursuer(spec: str) -> Any:
 
 
 def make_batch_evader(spec: str) -> Any:
-    """A batched evader of the native vector env from its name: random."""
+    """A batched evader of the native vector env from its name: random, optimal."""
     name, arg = _split(spec)
     if name not in BATCH_EVADERS:
         raise ValueError(f"the native vector env has no batched evader {name!r}; choose from {sorted(BATCH_EVADERS)}")
@@ -156,8 +170,10 @@ def _check_spec(spec: str, table: dict[str, Callable[..., Any]], role: str) -> N
     elif name.startswith("visual-"):
         from policies.visual import ESTIMATORS
 
-        if arg is not None and arg not in ESTIMATORS and arg != "paper":
-            raise ValueError(f"{name}:ARG takes 'paper' or an estimator of {sorted(ESTIMATORS)}, got {arg!r}")
+        if arg is not None and arg not in ESTIMATORS and arg not in ("paper", "robust"):
+            raise ValueError(
+                f"{name}:ARG takes 'paper', 'robust' or an estimator of {sorted(ESTIMATORS)}, got {arg!r}"
+            )
     elif arg is not None:
         raise ValueError(f"{role} {name!r} takes no argument, got {arg!r}")
 

@@ -45,6 +45,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
         {
             "accuracy-trifocal": (f"{EXPERIMENTS}.studies.accuracy_trifocal", "1D trifocal estimators' accuracy"),
             "accuracy-visual": (f"{EXPERIMENTS}.studies.accuracy_visual", "the visual pursuer's estimate, end to end"),
+            "accuracy-sensing": (
+                f"{EXPERIMENTS}.studies.accuracy_sensing",
+                "range error of each visual pipeline under each sensing preset, occlusion on",
+            ),
             "boundary-layer": (f"{EXPERIMENTS}.studies.boundary_layer", "regret vs the law's boundary layer"),
             "calibration": (f"{EXPERIMENTS}.studies.calibration_study", "self-calibration accuracy"),
             "calibration-games": (f"{EXPERIMENTS}.studies.calibration_games", "self-calibrated pursuer in play"),
@@ -157,8 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument(
         "--evader-body",
         choices=("velocity", "fixed", "facing", "controlled"),
-        default="velocity",
-        help="how the evader's body (its markers) turns",
+        default=None,
+        help="how the evader's body (its markers) turns (default: the evader's own mode, else velocity; the sensing "
+        "adversaries and models trained with a controlled body turn it themselves)",
     )
     play.add_argument("--json", action="store_true", help="print a JSON object")
     play.add_argument(

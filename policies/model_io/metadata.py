@@ -25,12 +25,17 @@ from policies.model_io.constants import (
 )
 from policies.model_io.files import model_files
 from pursuit_env.envs import spaces as sp
+from pursuit_env.game.engine import EVADER_BODY_MODES
 from pursuit_env.params import GameParams
 
 
-def observation_layout(role: str) -> dict[str, Any]:
-    """The observation layout a model of ``role`` is trained on, as stored in its metadata."""
+def observation_layout(role: str, controlled_body: bool = False) -> dict[str, Any]:
+    """The observation layout a model of ``role`` is trained on, as stored in its metadata; an evader that turns
+    its own body (``evader_body="controlled"``) also observes `spaces.EVADER_BODY_OBS_FIELDS`."""
     if role == "evader":
+        if controlled_body:
+            fields = [*sp.EVADER_OBS_FIELDS, *sp.EVADER_BODY_OBS_FIELDS]
+            return {"version": OBS_LAYOUT_VERSION, "kind": "evader-vector-body", "fields": fields}
         return {"version": OBS_LAYOUT_VERSION, "kind": "evader-vector", "fields": list(sp.EVADER_OBS_FIELDS)}
     if role == "pursuer":
         return {"version": OBS_LAYOUT_VERSION, "kind": "pursuer-state", "fields": list(PURSUER_STATE_FIELDS)}
@@ -138,6 +143,11 @@ def validate_metadata(meta: Any, where: str = "metadata") -> dict[str, Any]:
         _number(start["r_max"], f"{where}: 'start_distribution'['r_max']", positive=True)
     if "policy" in meta and not isinstance(meta["policy"], dict):
         raise ValueError(f"{where}: 'policy' must be an object, got {_type(meta['policy'])}")
+    body = meta.get("evader_body", "velocity")
+    if not isinstance(body, str) or body not in EVADER_BODY_MODES:
+        raise ValueError(f"{where}: 'evader_body' must be one of {EVADER_BODY_MODES}, got {_short(body)}")
+    if body == "controlled" and role != "evader":
+        raise ValueError(f"{where}: 'evader_body' 'controlled' is an evader's, but the role is {role!r}")
     return {**meta, "algo": algo.lower()}
 
 
@@ -146,7 +156,7 @@ def check_observation_layout(meta: dict[str, Any], role: str) -> None:
     builds for it."""
     if meta.get("role") != role:
         raise ValueError(f"the model was trained as the {_short(meta.get('role'))}, not as the {role!r}")
-    want, got = observation_layout(role), meta.get("observation")
+    want, got = observation_layout(role, controls_body(meta)), meta.get("observation")
     if not isinstance(got, dict):
         raise ValueError(f"the model's metadata 'observation' must be an object, got {_type(got)}")
     fields = got.get("fields")
@@ -155,6 +165,11 @@ def check_observation_layout(meta: dict[str, Any], role: str) -> None:
             f"the model was trained on observation layout v{got.get('version')} {_short(fields)}, but this "
             f"code builds v{want['version']} {want['fields']}: retrain it"
         )
+
+
+def controls_body(meta: dict[str, Any]) -> bool:
+    """Whether the model (an evader) turns its own body: trained with ``evader_body="controlled"``."""
+    return meta.get("evader_body", "velocity") == "controlled"
 
 
 def check_params(meta: dict[str, Any], params: GameParams, who: str) -> None:
@@ -180,10 +195,10 @@ def expected_spaces(meta: dict[str, Any]) -> tuple[Any, Any]:
     obs_space = None
     if r_max is not None:
         if role == "evader":
-            obs_space = sp.evader_observation_space(params, max_time, float(r_max))
+            obs_space = sp.evader_observation_space(params, max_time, float(r_max), controls_body(meta))
         else:
             obs_space = sp.pursuer_state_space(params, max_time, float(r_max))
-    action_space = sp.evader_action_space() if role == "evader" else sp.pursuer_action_space(params)
+    action_space = sp.evader_action_space(controls_body(meta)) if role == "evader" else sp.pursuer_action_space(params)
     return obs_space, action_space
 
 
@@ -193,7 +208,8 @@ def check_spaces(observation_space: Any, action_space: Any, meta: dict[str, Any]
     from gymnasium import spaces
 
     role = meta["role"]
-    n_fields = len(observation_layout(role)["fields"])
+    layout = observation_layout(role, controls_body(meta))["fields"]
+    n_fields = len(layout)
     want_obs, want_act = expected_spaces(meta)
     for name, space in (("observation", observation_space), ("action", action_space)):
         if not isinstance(space, spaces.Box):
@@ -201,7 +217,7 @@ def check_spaces(observation_space: Any, action_space: Any, meta: dict[str, Any]
     if observation_space.shape != (n_fields,) or observation_space.dtype != np.float32:
         raise ValueError(
             f"{who}: the model observes {observation_space.shape} {observation_space.dtype}, but the {role}'s "
-            f"observation layout {observation_layout(role)['fields']} is ({n_fields},) float32"
+            f"observation layout {layout} is ({n_fields},) float32"
         )
     if want_obs is not None and not _same_box(observation_space, want_obs):
         raise ValueError(

@@ -21,8 +21,15 @@ Submodules (one job each):
   and ``join_truth``.
 """
 
-from policies.visual.kalman import EvaderFilter, FilterConfig, line_of_sight_covariance
-from policies.visual.pursuer import DEFAULT_BOUNDARY_LAYER, PAPER_PIPELINE, VisualPursuer, join_truth
+from policies.visual.kalman import EvaderFilter, FilterConfig, line_of_sight_covariance, realistic_filter_config
+from policies.visual.pursuer import (
+    DEFAULT_BOUNDARY_LAYER,
+    PAPER_PIPELINE,
+    PIPELINE_PRESETS,
+    ROBUST_PIPELINE,
+    VisualPursuer,
+    join_truth,
+)
 from policies.visual.sensor import (
     DEFAULT_AUX_FRAMES,
     DEFAULT_NOISE,
@@ -46,6 +53,8 @@ __all__ = [
     "DEFAULT_AUX_FRAMES",
     "DEFAULT_BOUNDARY_LAYER",
     "PAPER_PIPELINE",
+    "PIPELINE_PRESETS",
+    "ROBUST_PIPELINE",
     "DEFAULT_NOISE",
     "ESTIMATORS",
     "OVERLAP_MARGIN_PX",
@@ -64,4 +73,5 @@ __all__ = [
     "aux_camera_pose",
     "join_truth",
     "line_of_sight_covariance",
+    "realistic_filter_config",
 ]

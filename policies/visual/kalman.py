@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from pursuit_env.sensing.config import REALISTIC
 
 # --------------------------------------------------------------------------------------------------
 # Filter: constant-velocity Kalman filter of the evader in the pursuer's odometry frame
@@ -20,20 +23,31 @@ import numpy as np
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Kalman filter of the evader's position in the odometry frame (docs/visual.md, "Filter").
+    """Kalman filter of the evader's position in the odometry frame (docs/visual.md, "Filter"; docs/filter.md).
 
     Attributes:
         accel_density: white-acceleration spectral density q (m^2/s^3) of the evader's constant-velocity
             model (a heading change of the unpredictable evader, ~0.25 m/s every ~0.5 s, is q ~ 0.1).
         range_gain: radial measurement std = range_gain * sigma_b * r^2 / pattern width (depth from the
-            pattern's angular size).
-        bearing_gain: lateral measurement std = bearing_gain * sigma_b * r.
+            pattern's angular size), or range_gain times the pattern fit's own radial std (``fit_covariance``).
+        bearing_gain: lateral measurement std = bearing_gain * sigma_b * r (or times the fit's own lateral std).
+        gate: Mahalanobis distance (chi, 2 DOF) beyond which a measurement is rejected.
+        max_rejections: consecutive rejections after which the filter restarts from the measurement.
+        odometry_std: relative std of each wheel encoder's reading per step (``OdometryNoise.encoder_std``).
+        slip: largest relative wheel slip per step (``OdometryNoise.slip``: true speed = reading x 1 - U(0, slip)).
+            With either > 0 the filter's position noise grows by the dead reckoning's own error each step
+            (``odometry_process_noise``): the pursuer's pose error, a random walk in distance travelled and
+            angle turned, moves every later measurement of the evader in the odometry frame.
+        slip_bias: remove the expected slip (slip / 2) from the dead reckoning; what remains of the slip is
+            its spread (variance slip^2 / 12 instead of the second moment slip^2 / 3).
+        fit_covariance: measurement covariance of estimator "pattern" from the fit's own Gauss-Newton
+            covariance sigma_b^2 (J^T J)^-1 over the markers seen, instead of the trifocal r^2 / size model.
 
     The defaults were tuned on the Sec. 6.2/6.3 games at 0.5 px (docs/visual.md): a small q and generous
     measurement stds smooth the bearing over ~0.3 s, which is what the sampled-data law needs (each step it
     rotates by the estimated angle to the axis, so bearing jitter of d rad costs b d / dt of forward speed).
-        gate: Mahalanobis distance (chi, 2 DOF) beyond which a measurement is rejected.
-        max_rejections: consecutive rejections after which the filter restarts from the measurement.
+    The odometry terms are 0 and off by default (exact dead reckoning, the ideal world's);
+    ``realistic_filter_config()`` matches the realistic sensing's odometry.
     """
 
     accel_density: float = 0.03
@@ -41,6 +55,10 @@ class FilterConfig:
     bearing_gain: float = 2.0
     gate: float = 8.0
     max_rejections: int = 5
+    odometry_std: float = 0.0
+    slip: float = 0.0
+    slip_bias: bool = False
+    fit_covariance: bool = False
 
     def __post_init__(self) -> None:
         for name in ("accel_density", "range_gain", "bearing_gain", "gate"):
@@ -49,6 +67,40 @@ class FilterConfig:
                 raise ValueError(f"FilterConfig.{name} must be a positive finite number, got {value!r}")
         if isinstance(self.max_rejections, bool) or not isinstance(self.max_rejections, int) or self.max_rejections < 1:
             raise ValueError(f"FilterConfig.max_rejections must be a positive int, got {self.max_rejections!r}")
+        for name, upper in (("odometry_std", 1.0), ("slip", 0.5)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0.0 <= value <= upper):
+                raise ValueError(f"FilterConfig.{name} must be a number in [0, {upper:g}], got {value!r}")
+        for name in ("slip_bias", "fit_covariance"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"FilterConfig.{name} must be True or False, got {getattr(self, name)!r}")
+
+    @property
+    def odometry_variance(self) -> float:
+        """Relative variance rho of one wheel's dead-reckoned travel per step: its error is travel x
+        (encoder error + slip - removed bias), with variance travel^2 rho (0: exact odometry)."""
+        slip2 = self.slip * self.slip / (12.0 if self.slip_bias else 3.0)
+        return self.odometry_std * self.odometry_std + slip2
+
+    @property
+    def slip_correction(self) -> float:
+        """Factor on the encoder readings in the dead reckoning: 1 - slip / 2 with ``slip_bias``, else 1."""
+        return 1.0 - 0.5 * self.slip if self.slip_bias else 1.0
+
+
+def realistic_filter_config(**options: Any) -> FilterConfig:
+    """The ``FilterConfig`` matching the realistic sensing's odometry (``Sensing.preset("realistic").odometry``:
+    encoder_std 0.01, slip 0.03), with the expected slip removed and, for estimator "pattern", the fit's own
+    measurement covariance; ``options`` change any field. Pair it with ``VisualPursuer(latency_frames=1)``, the
+    preset's latency (docs/filter.md)."""
+    values: dict[str, Any] = {
+        "odometry_std": REALISTIC.odometry.encoder_std,
+        "slip": REALISTIC.odometry.slip,
+        "slip_bias": True,
+        "fit_covariance": True,
+    }
+    values.update(options)
+    return FilterConfig(**values)
 
 
 class EvaderFilter:
@@ -145,6 +197,19 @@ class EvaderFilter:
         self.rejections = 0
         return True
 
+    def add_position_noise(self, Q: tuple[float, float, float, float]) -> None:
+        """P's position block += Q (row-major 2x2): a random displacement of the evader in the filter's frame
+        (the odometry's own error, ``odometry_process_noise``)."""
+        if not self.initialized:
+            return
+        a11, a12, a21, a22 = self._A
+        self._A = (a11 + Q[0], a12 + Q[1], a21 + Q[2], a22 + Q[3])
+
+    def predicted_position(self, horizon: float) -> tuple[float, float]:
+        """Position predicted ``horizon`` s ahead, p + horizon v (the state is not changed)."""
+        x = self._x
+        return x[0] + horizon * x[2], x[1] + horizon * x[3]
+
     @property
     def position(self) -> tuple[float, float]:
         return self._x[0], self._x[1]
@@ -166,3 +231,23 @@ def line_of_sight_covariance(c: float, s: float, sigma_r: float, sigma_t: float)
     a, b = sigma_r * sigma_r, sigma_t * sigma_t
     off = (a - b) * c * s
     return a * c * c + b * s * s, off, off, a * s * s + b * c * c
+
+
+def odometry_process_noise(
+    u1: float, u2: float, dt: float, b: float, heading: float, dx: float, dy: float, rel_var: float
+) -> tuple[float, float, float, float]:
+    """Row-major 2x2 covariance of the evader's apparent displacement in the odometry frame over one step of
+    dead reckoning with wheel speeds (u1, u2) (Eq. 3) whose travel has relative variance ``rel_var`` per wheel.
+
+    Wheel i's travel error e_i has variance v_i = (u_i dt)^2 rel_var; the pose error it leaves is ds = (e1 + e2) / 2
+    along the heading h and dtheta = (e2 - e1) / (2 b). Every later measurement is mapped through that pose, so the
+    evader, at (dx, dy) from the pursuer, appears displaced by ds h + dtheta J (dx, dy) (J: rotation by +90 deg):
+    Q = var(ds) h h^T + var(dtheta) n n^T + cov(ds, dtheta) (h n^T + n h^T) with n = J (dx, dy)."""
+    v1, v2 = (u1 * dt) ** 2 * rel_var, (u2 * dt) ** 2 * rel_var
+    vs, vt, cst = 0.25 * (v1 + v2), 0.25 * (v1 + v2) / (b * b), 0.25 * (v2 - v1) / b
+    hx, hy = math.cos(heading), math.sin(heading)
+    nx, ny = -dy, dx
+    q11 = vs * hx * hx + vt * nx * nx + 2.0 * cst * hx * nx
+    q22 = vs * hy * hy + vt * ny * ny + 2.0 * cst * hy * ny
+    q12 = vs * hx * hy + vt * nx * ny + cst * (hx * ny + nx * hy)
+    return q11, q12, q12, q22

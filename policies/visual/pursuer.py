@@ -18,10 +18,11 @@ from typing import Any
 import numpy as np
 
 from policies.base import PolicyBase
-from policies.visual.kalman import EvaderFilter, FilterConfig
+from policies.visual.kalman import EvaderFilter, FilterConfig, realistic_filter_config
 from policies.visual.sensor import DEFAULT_AUX_FRAMES, DEFAULT_NOISE, SensorMixin, _check_distance, _make_camera
 from policies.visual.tracking import (
     ESTIMATORS,
+    MAX_LATENCY_FRAMES,
     STATUS_DEGENERATE,
     STATUS_FAILED,
     STATUS_FEW_MARKERS,
@@ -54,6 +55,19 @@ PAPER_PIPELINE: dict[str, Any] = {
 tensor of Eq. 24 on the raw 1D points (no normalization), one image per auxiliary view, no filter (the estimate
 of each frame drives Theorem 1 directly) and no boundary layer about the universal surface."""
 
+ROBUST_PIPELINE: dict[str, Any] = {
+    "estimator": "pattern",
+    "filter": realistic_filter_config(),
+    "latency_frames": "auto",
+}
+"""``VisualPursuer(preset="robust")``, the pursuer built for the realistic sensing (issue 15): the pattern pose fit
+from whichever markers are seen, with candidates per colour and a consensus over identities that rejects
+distractors (`pursuit_env.vision.pattern_pose.robust_pattern_fit`); the Kalman filter with the odometry's drift
+and slip bias and the fit's own covariance (`realistic_filter_config`); each frame fused at its capture time,
+the latency read off the frame's timestamp (docs/filter.md, docs/realistic.md)."""
+
+PIPELINE_PRESETS: dict[str, dict[str, Any]] = {"paper": PAPER_PIPELINE, "robust": ROBUST_PIPELINE}
+
 # --------------------------------------------------------------------------------------------------
 # The pursuer
 # --------------------------------------------------------------------------------------------------
@@ -82,9 +96,15 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         boundary_layer: half-width of the law's boundary layer about the universal surface in units of
             ``bearing_std`` (``feedback_control``; 0 for Theorem 1 exactly on the estimate).
         normalize: the SVD estimators' Hartley-style normalization of the 1D points (the paper prints none).
-        preset: ``None`` (the project's pipeline, as set by the arguments) or ``"paper"``: Algorithm 1 as printed
+        preset: ``None`` (the project's pipeline, as set by the arguments), ``"paper"``: Algorithm 1 as printed
             (``PAPER_PIPELINE``: the raw SVD tensor, one frame per auxiliary view, no filter, no boundary layer),
-            which fixes those five arguments.
+            or ``"robust"`` (``ROBUST_PIPELINE``: the pattern fit with distractor rejection, the drift-aware
+            filter, latency from the frames' timestamps); a preset fixes the arguments it names.
+        latency_frames: the world's frame latency as the pursuer knows it: each frame is taken as captured this
+            many steps ago and fused as a measurement of the evader then, through the odometry pose of that
+            time; the law acts on the filter's prediction to now (docs/filter.md; 1 for the realistic sensing).
+            ``"auto"``: read off each frame's capture time (`VisualObservation.frame_time`, the camera's
+            timestamp), up to ``MAX_LATENCY_FRAMES``.
     """
 
     observation_kind = "visual"
@@ -107,16 +127,21 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         boundary_layer: float = DEFAULT_BOUNDARY_LAYER,
         normalize: bool = True,
         preset: str | None = None,
+        latency_frames: int | str = 0,
     ) -> None:
         if preset is not None:
-            if preset != "paper":
-                raise ValueError(f"VisualPursuer: preset must be None or 'paper', got {preset!r}")
+            if preset not in PIPELINE_PRESETS:
+                raise ValueError(
+                    f"VisualPursuer: preset must be None or one of {sorted(PIPELINE_PRESETS)}, got {preset!r}"
+                )
+            fixed = PIPELINE_PRESETS[preset]
             given = {
                 "estimator": estimator,
                 "normalize": normalize,
                 "aux_frames": aux_frames,
                 "filter": filter,
                 "boundary_layer": boundary_layer,
+                "latency_frames": latency_frames,
             }
             defaults = {
                 "estimator": "constrained-linear",
@@ -124,17 +149,27 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 "aux_frames": DEFAULT_AUX_FRAMES,
                 "filter": FilterConfig(),
                 "boundary_layer": DEFAULT_BOUNDARY_LAYER,
+                "latency_frames": 0,
             }
-            clash = sorted(k for k, v in given.items() if v != defaults[k] and v != PAPER_PIPELINE[k])
+            clash = sorted(k for k in fixed if given[k] != defaults[k] and given[k] != fixed[k])
             if clash:
                 raise ValueError(
-                    f"VisualPursuer: preset='paper' fixes {sorted(PAPER_PIPELINE)}, and {clash} were given other "
+                    f"VisualPursuer: preset={preset!r} fixes {sorted(fixed)}, and {clash} were given other "
                     "values: leave the preset out to set them one by one"
                 )
-            estimator, normalize = PAPER_PIPELINE["estimator"], PAPER_PIPELINE["normalize"]
-            aux_frames, filter = PAPER_PIPELINE["aux_frames"], PAPER_PIPELINE["filter"]  # noqa: A001
-            boundary_layer = PAPER_PIPELINE["boundary_layer"]
+            chosen = {**given, **fixed}
+            estimator, normalize, aux_frames = chosen["estimator"], chosen["normalize"], chosen["aux_frames"]
+            filter, boundary_layer = chosen["filter"], chosen["boundary_layer"]  # noqa: A001
+            latency_frames = chosen["latency_frames"]
         self.preset = preset
+        self.auto_latency = latency_frames == "auto"
+        if self.auto_latency:
+            latency_frames = 0  # until the first frame's timestamp says otherwise
+        if isinstance(latency_frames, bool) or not isinstance(latency_frames, int) or latency_frames < 0:
+            raise ValueError(
+                f"VisualPursuer: latency_frames must be a non-negative int or 'auto', got {latency_frames!r}"
+            )
+        self.latency_frames = latency_frames
         if not isinstance(normalize, bool):
             raise ValueError(f"VisualPursuer: normalize must be a bool, got {normalize!r}")
         self.normalize = normalize
@@ -219,7 +254,10 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
     def reset(self, params: GameParams, rng: np.random.Generator, dt: float) -> None:
         """Start an episode. Algorithm 1's initialization runs when the world hands its views
         (`receive_initialization`, right after this), or at the first frame with the pursuer's own sensor."""
+        if self.auto_latency:
+            self.latency_frames = 0
         super().reset(params, rng, dt)
+        self._steps = 0  # act calls this episode: the pursuer's clock, steps * dt
         self._init_rng, self._law_rng = rng.spawn(2)
         self.views = None
         self._initialized = False
@@ -298,8 +336,12 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         if not self._initialized:
             self._initialize()  # no views from a world: Algorithm 1 with the pursuer's own sensor
         features = None
+        steps, self._steps = self._steps, self._steps + 1
         if isinstance(observation, VisualObservation):
             image, features = observation.image, observation.features
+            if self.auto_latency and image is not None:
+                lag = round(steps - observation.frame_time / self.dt)
+                self.latency_frames = min(max(int(lag), 0), MAX_LATENCY_FRAMES)
             if observation.odometry is not None:
                 self._advance(*observation.odometry)  # the last step's motion, as the encoders read it
             measured_odometry = True

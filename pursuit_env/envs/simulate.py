@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
-from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls
+from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls, resolve_evader_body
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
 from pursuit_env.game.engine import validate_wheel_speeds
@@ -63,7 +63,7 @@ def simulate(
     noise: ImageNoise | None = None,
     camera: str | Camera | None = None,
     pattern: MarkerPattern | None = None,
-    evader_body: str = "velocity",
+    evader_body: str | None = None,
 ) -> Episode:
     """Play one game and return its ``Episode``.
 
@@ -73,9 +73,13 @@ def simulate(
     camera frame; "bearings"; "visual": a `VisualObservation`), rendered by the world's camera (``camera``,
     default the pursuer's own ``camera`` model, else the conventional preset) under ``sensing`` (a preset
     name or a `Sensing`; ``noise`` overrides its image noise). A pursuer with ``receive_initialization``
-    gets Algorithm 1's initialization views from the world after its reset.
+    gets Algorithm 1's initialization views from the world after its reset. ``evader_body`` (how the evader's
+    body and its markers turn, `engine.EVADER_BODY_MODES`) defaults to the evader's own ``evader_body``
+    attribute, else "velocity"; an explicit mode wins, except that one other than "controlled" for an evader
+    that declares "controlled" (it turns its body by its action) raises ValueError.
     """
     params = params or GameParams()
+    evader_body = resolve_evader_body(evader, evader_body)
     kind = getattr(pursuer, "observation_kind", "state")
     if kind not in POLICY_OBS_KINDS:
         raise ValueError(f"pursuer.observation_kind must be one of {POLICY_OBS_KINDS}, got {kind!r}")

@@ -17,7 +17,7 @@ import numpy as np
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
-from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls
+from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls, resolve_evader_body
 from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
 from pursuit_env.sensing import Sensing
@@ -204,7 +204,8 @@ class PursuerEnv(_SingleAgentEnv):
 
     ## Arguments
     `evader`, `pursuer_obs`, `camera`, `evader_body`, `noise`, `pattern`, `params`, `dt`, `max_time`,
-    `start`, `start_radius_max`, `shaping`, `render_mode`, `render_partition`.
+    `start`, `start_radius_max`, `shaping`, `render_mode`, `render_partition`. `evader_body` defaults to the
+    evader policy's own mode (`world.resolve_evader_body`: a sensing adversary turns its body itself).
 
     ## Version History
     * v0: initial version.
@@ -216,7 +217,7 @@ class PursuerEnv(_SingleAgentEnv):
         *,
         pursuer_obs: str = "state",
         camera: str | Camera = "conventional",
-        evader_body: str = "velocity",
+        evader_body: str | None = None,
         noise: ImageNoise | None = None,
         pattern: MarkerPattern | None = None,
         params: GameParams | None = None,
@@ -234,7 +235,7 @@ class PursuerEnv(_SingleAgentEnv):
             sensing=sensing,
             pursuer_obs=pursuer_obs,
             camera=camera,
-            evader_body=evader_body,
+            evader_body=resolve_evader_body(self.evader, evader_body),
             noise=noise,
             pattern=pattern,
             params=params,

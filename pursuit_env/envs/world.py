@@ -60,6 +60,20 @@ def evader_controls(action: Any, params: GameParams, controlled: bool, who: str 
     return validate_evader_velocity(a, params, who), 0.0
 
 
+def resolve_evader_body(evader: Any, evader_body: str | None) -> str:
+    """The body mode of a game with the evader policy ``evader``: ``evader_body`` if given, else the evader's own
+    ``evader_body`` attribute, else "velocity". An evader that declares "controlled" (it turns its body by its
+    action: the sensing adversaries, a model trained on Evader-v1) refuses any other mode, naming itself."""
+    declared = getattr(evader, "evader_body", None)
+    if evader_body is None:
+        return check_evader_body(declared if declared is not None else "velocity")
+    if declared == "controlled" and evader_body != "controlled":
+        raise ValueError(
+            f"evader {evader!r} turns its body by its action and needs evader_body='controlled', got {evader_body!r}"
+        )
+    return check_evader_body(evader_body)
+
+
 class PursuitWorld(Game):
     """One game of the engine with the env's RNG, random starts, camera and observations.
 

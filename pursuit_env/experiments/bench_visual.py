@@ -5,11 +5,17 @@ Kalman filter, Theorem 1 law (``feedback_wheel_speeds``): i.e. ``VisualPursuer.a
 and the same with the rendering of each frame. Frames come from a real game (Sec. 6.2 start), so the
 tracker sees moving markers. Prints frames/s on one core (the project's goal: >= 2,000 frames/s).
 
-Usage: ``pursuit-env benchmark visual [--frames 400] [--repeat 3]``
+The second table is the per-frame budget of a sensing world (issue 15: >= 1,500 frames/s for render + detect +
+estimate + law on one core, realistic preset): a game of the world (`PursuitWorld`, the preset's scene,
+occlusion, blur, latency, dropped frames and odometry) against the optimal evader, timing the world's frame
+(``policy_observation``: render and deliver) and the pursuer's ``act`` on it, per frame, over the whole game.
+
+Usage: ``pursuit-env benchmark visual [--frames 400] [--repeat 3] [--sensing realistic] [--pursuers ...]``
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -18,9 +24,10 @@ from policies.evaders import OptimalEvader
 from policies.pursuers import FeedbackPursuer
 from policies.visual import VisualPursuer
 from pursuit_env.envs.simulate import simulate
-from pursuit_env.experiments.arguments import command_parser, positive_int
+from pursuit_env.experiments.arguments import command_parser, positive_int, pursuer_spec
 from pursuit_env.game.law import feedback_wheel_speeds
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import SENSING_PRESETS
 from pursuit_env.vision.detection import MarkerTracker
 
 
@@ -79,16 +86,91 @@ def bench(camera: str, estimator: str, frames: int, repeat: int) -> dict[str, fl
     return out
 
 
+FRAME_BUDGET_FPS = 1500.0
+"""Issue 15's per-frame goal: render + detect + estimate + law at >= 1,500 frames/s on one core (realistic)."""
+
+
+def bench_world(pursuer_spec: str, sensing: str, frames: int, seed: int = 0) -> dict[str, float]:
+    """Seconds per frame of the world's frame and of the pursuer's ``act`` over one game of ``frames`` steps
+    (dt = 0.01 s) under the ``sensing`` preset against the optimal evader; the ideal world gets the reference
+    0.5 px noise. Keys: ``render``, ``act``, ``frames`` (the frames timed: the game may end in capture first)."""
+    from policies.registry import make_pursuer
+    from pursuit_env.envs.world import PursuitWorld, evader_controls
+    from pursuit_env.game.engine import validate_wheel_speeds
+    from pursuit_env.sensing import REFERENCE_NOISE
+
+    pursuer = make_pursuer(pursuer_spec)
+    camera = getattr(pursuer, "camera", None) or "conventional"
+    start = (1.07, 1.97) if getattr(camera, "half_fov", math.pi) < math.pi else (1.5, 0.75)
+    params = GameParams()
+    world = PursuitWorld(
+        pursuer_obs=getattr(pursuer, "observation_kind", "state"),
+        camera=camera,
+        noise=REFERENCE_NOISE if sensing == "ideal" else None,
+        params=params,
+        dt=0.01,
+        max_time=frames * 0.01,
+        start=start,
+        sensing=sensing,
+    )
+    world.reset(seed)
+    evader = OptimalEvader()
+    pursuer.reset(params, world.p_rng, world.dt)
+    evader.reset(params, world.e_rng, world.dt)
+    world.initialize_pursuer(pursuer)
+    render = act = 0.0
+    n = 0
+    while not world.done:
+        t0 = time.perf_counter()
+        obs = world.policy_observation()
+        t1 = time.perf_counter()
+        u = validate_wheel_speeds(pursuer.act(obs), params)
+        t2 = time.perf_counter()
+        render, act, n = render + (t1 - t0), act + (t2 - t1), n + 1
+        v, rate = evader_controls(evader.act(world.evader_policy_observation()), params, world.controlled_body)
+        world.step(u, v, rate)
+    return {"render": render / n, "act": act / n, "frames": n}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = command_parser("pursuit-env benchmark visual", __doc__)
     ap.add_argument("--frames", type=positive_int, default=300, help="frames per measurement")
     ap.add_argument("--repeat", type=positive_int, default=3, help="repetitions (the best is reported)")
+    ap.add_argument(
+        "--sensing", nargs="+", choices=SENSING_PRESETS, default=["realistic"], help="worlds of the budget table"
+    )
+    ap.add_argument(
+        "--pursuers",
+        nargs="+",
+        type=pursuer_spec,
+        default=["visual-conventional", "visual-conventional:pattern", "visual-omni", "visual-omni:pattern"],
+        help="pursuers of the budget table (registry names)",
+    )
+    ap.add_argument("--skip-stages", action="store_true", help="only the budget table")
     args = ap.parse_args(argv)
-    print("| camera | estimator | stage | frames/s |\n|---|---|---|---:|")
-    for camera in ("conventional", "omnidirectional"):
-        for estimator in ("constrained-linear", "constrained", "svd"):
-            for stage, fps in bench(camera, estimator, args.frames, args.repeat).items():
-                print(f"| {camera} | {estimator} | {stage} | {fps:,.0f} |")
+    if not args.skip_stages:
+        print("| camera | estimator | stage | frames/s |\n|---|---|---|---:|")
+        for camera in ("conventional", "omnidirectional"):
+            for estimator in ("constrained-linear", "constrained", "svd"):
+                for stage, fps in bench(camera, estimator, args.frames, args.repeat).items():
+                    print(f"| {camera} | {estimator} | {stage} | {fps:,.0f} |")
+        print()
+    print(
+        f"Per-frame budget (goal >= {FRAME_BUDGET_FPS:,.0f} frames/s for render + act on one core), one game of "
+        f"up to {args.frames} frames vs the optimal evader, the best of {args.repeat}:\n"
+    )
+    print("| sensing | pursuer | frames | render (ms) | act (ms) | frames/s | goal |")
+    print("|---|---|---:|---:|---:|---:|---|")
+    for sensing in args.sensing:
+        for spec in args.pursuers:
+            runs = [bench_world(spec, sensing, args.frames) for _ in range(args.repeat)]
+            best = min(runs, key=lambda r: r["render"] + r["act"])
+            fps = 1.0 / (best["render"] + best["act"])
+            goal = "met" if fps >= FRAME_BUDGET_FPS else "missed"
+            print(
+                f"| {sensing} | {spec} | {best['frames']} | {1e3 * best['render']:.3f} | {1e3 * best['act']:.3f} | "
+                f"{fps:,.0f} | {goal} |"
+            )
     return 0
 
 

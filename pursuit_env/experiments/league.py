@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from policies.registry import SCRIPTED_EVADERS
+from policies.registry import SCRIPTED_EVADERS, SENSING_ADVERSARIES
 from pursuit_env.experiments.arguments import (
     add_overwrite,
     command_parser,
@@ -93,21 +93,27 @@ def league_tasks(
     max_time: float,
     params: GameParams,
     trust_model: bool = False,
-    sensing: str = "ideal",
+    sensing: str | Sequence[str] = "ideal",
 ) -> list[GameTask]:
-    """All (pursuer, evader, start) games; the seed depends on the start only, so every pair sees the same
-    randomness from the same start. ``starts`` is an array, or a function of the pursuer's spec returning
-    one (so that camera pursuers get starts in view). ``trust_model``, ``sensing``: see `GameTask`."""
-    Sensing.of(sensing)  # a bad preset name fails here, before any game is played
+    """All (sensing, pursuer, evader, start) games; the seed depends on the start only, so every pair sees the
+    same randomness from the same start in every world. ``starts`` is an array, or a function of the pursuer's
+    spec returning one (so that camera pursuers get starts in view). ``sensing``: one preset or several (the
+    league's sensing axis); ``trust_model``: see `GameTask`."""
+    presets = [sensing] if isinstance(sensing, str) else list(sensing)
+    if not presets:
+        raise ValueError("the league needs at least one sensing preset")
+    for preset in presets:
+        Sensing.of(preset)  # a bad preset name fails here, before any game is played
     tasks = []
-    for p in pursuers:
-        ps = starts(p) if callable(starts) else starts
-        for e in evaders:
-            for i, s in enumerate(ps):
-                start = (float(s[0]), float(s[1]))
-                tasks.append(
-                    GameTask(p, e, i, start, seed + 1000 * i, dt, max_time, params, trust_model, sensing)
-                )
+    for preset in presets:
+        for p in pursuers:
+            ps = starts(p) if callable(starts) else starts
+            for e in evaders:
+                for i, s in enumerate(ps):
+                    start = (float(s[0]), float(s[1]))
+                    tasks.append(
+                        GameTask(p, e, i, start, seed + 1000 * i, dt, max_time, params, trust_model, preset)
+                    )
     return tasks
 
 
@@ -134,6 +140,7 @@ def play_task(task: GameTask) -> dict:
     )
     value = float(game_value(*task.start, task.params))
     return {
+        "sensing": task.sensing,
         "pursuer": task.pursuer,
         "evader": task.evader,
         "start_index": task.start_index,
@@ -196,49 +203,60 @@ class PairSummary:
     max_time: float
     mean_regret: float
     max_regret: float
+    sensing: str = "ideal"
 
 
-def summarize(rows: Iterable[dict], pursuers: Sequence[str], evaders: Sequence[str]) -> list[PairSummary]:
-    """Per (pursuer, evader): capture rate, mean/95th-percentile/max capture time and mean/max regret against
-    the game value (over captured games; an escape counts in the capture rate)."""
+def summarize(
+    rows: Iterable[dict], pursuers: Sequence[str], evaders: Sequence[str], sensings: Sequence[str] | None = None
+) -> list[PairSummary]:
+    """Per (sensing preset, pursuer, evader): capture rate, mean/95th-percentile/max capture time and mean/max
+    regret against the game value (over captured games; an escape counts in the capture rate). ``sensings``:
+    the presets in order (default: those of the rows, in their order)."""
     rows = list(rows)
+    if sensings is None:
+        sensings = list(dict.fromkeys(r.get("sensing", "ideal") for r in rows))
     out = []
-    for p in pursuers:
-        for e in evaders:
-            sel = [r for r in rows if r["pursuer"] == p and r["evader"] == e]
-            if not sel:
-                continue
-            t = np.array([r["capture_time"] for r in sel if r["captured"]])
-            reg = np.array([r["regret"] for r in sel if r["captured"]])
-            nan = math.nan
-            out.append(
-                PairSummary(
-                    p,
-                    e,
-                    len(sel),
-                    len(t) / len(sel),
-                    float(t.mean()) if len(t) else nan,
-                    float(np.percentile(t, 95)) if len(t) else nan,
-                    float(t.max()) if len(t) else nan,
-                    float(reg.mean()) if len(reg) else nan,
-                    float(reg.max()) if len(reg) else nan,
-                )
+    for preset, p, e in ((s, p, e) for s in sensings for p in pursuers for e in evaders):
+        sel = [r for r in rows if r["pursuer"] == p and r["evader"] == e and r.get("sensing", "ideal") == preset]
+        if not sel:
+            continue
+        t = np.array([r["capture_time"] for r in sel if r["captured"]])
+        reg = np.array([r["regret"] for r in sel if r["captured"]])
+        nan = math.nan
+        out.append(
+            PairSummary(
+                p,
+                e,
+                len(sel),
+                len(t) / len(sel),
+                float(t.mean()) if len(t) else nan,
+                float(np.percentile(t, 95)) if len(t) else nan,
+                float(t.max()) if len(t) else nan,
+                float(reg.mean()) if len(reg) else nan,
+                float(reg.max()) if len(reg) else nan,
+                preset,
             )
+        )
     return out
 
 
 def markdown_table(summary: Sequence[PairSummary]) -> str:
+    """The league's table; with more than one sensing preset a first column names each row's."""
+    axis = len({s.sensing for s in summary}) > 1
     lines = [
-        "| pursuer | evader | games | captured | mean t (s) | p95 t (s) | max t (s) "
+        ("| sensing " if axis else "")
+        + "| pursuer | evader | games | captured | mean t (s) | p95 t (s) | max t (s) "
         "| mean regret (s) | max regret (s) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        ("|---" if axis else "") + "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
+
     def num(value: float, spec: str) -> str:  # no capture: no time, no regret
         return format(value, spec) if math.isfinite(value) else "-"
 
     for s in summary:
         lines.append(
-            f"| {s.pursuer} | {s.evader} | {s.games} | {100 * s.capture_rate:.0f} % | {num(s.mean_time, '.2f')} | "
+            (f"| {s.sensing} " if axis else "")
+            + f"| {s.pursuer} | {s.evader} | {s.games} | {100 * s.capture_rate:.0f} % | {num(s.mean_time, '.2f')} | "
             f"{num(s.p95_time, '.2f')} | {num(s.max_time, '.2f')} | {num(s.mean_regret, '+.3f')} | "
             f"{num(s.max_regret, '+.3f')} |"
         )
@@ -282,9 +300,14 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
     return paths
 
 
+def _world(sensing: str) -> str:
+    return "the ideal world with the reference 0.5 px image noise" if sensing == "ideal" else f"the {sensing} world"
+
+
 def meta_line(meta: dict) -> str:
     sensing = meta.get("sensing", "ideal")
-    world = "the ideal world with the reference 0.5 px image noise" if sensing == "ideal" else f"the {sensing} world"
+    presets = [sensing] if isinstance(sensing, str) else list(sensing)
+    world = _world(presets[0]) if len(presets) == 1 else "; ".join(_world(p) for p in presets) + ", one block each"
     return (
         f"Sensing: {world} (docs/sensing.md). "
         f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, "
@@ -302,7 +325,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--pursuers", nargs="+", type=pursuer_spec, default=list(DEFAULT_PURSUERS), help="pursuers (registry names)"
     )
     parser.add_argument(
-        "--evaders", nargs="+", type=evader_spec, default=list(DEFAULT_EVADERS), help="evaders (registry names)"
+        "--evaders",
+        nargs="+",
+        type=evader_spec,
+        default=list(DEFAULT_EVADERS),
+        help="evaders (registry names; the sensing adversaries: " + ", ".join(SENSING_ADVERSARIES) + ")",
+    )
+    parser.add_argument(
+        "--sensing-adversaries",
+        action="store_true",
+        help="add the scripted sensing adversaries (" + ", ".join(SENSING_ADVERSARIES) + ") to the evaders",
     )
     parser.add_argument("--pursuer-model", action="append", default=[], help="add a learned pursuer (model PATH)")
     parser.add_argument("--evader-model", action="append", default=[], help="add a trained evader (model PATH)")
@@ -313,9 +345,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument(
         "--sensing",
+        nargs="+",
         choices=SENSING_PRESETS,
-        default="ideal",
-        help="the world's sensing preset (ideal: with the reference 0.5 px noise; docs/sensing.md)",
+        default=["ideal"],
+        help="the world's sensing presets, the league's sensing axis (ideal: with the reference 0.5 px noise; "
+        "docs/sensing.md)",
     )
     parser.add_argument("--starts", type=positive_int, default=40, help="starts per pursuer (seeded)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and of every game")
@@ -336,6 +370,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     params = GameParams()
     pursuers = list(args.pursuers) + [f"model:{p}" for p in args.pursuer_model]
     evaders = list(args.evaders) + [f"model:{p}" for p in args.evader_model]
+    if args.sensing_adversaries:
+        evaders += [e for e in SENSING_ADVERSARIES if e not in evaders]
+    sensings = list(dict.fromkeys(args.sensing))
     cones = {p: start_cone(p) for p in pursuers}
 
     def starts(pursuer: str):
@@ -350,7 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         max_time=args.max_time,
         params=params,
         trust_model=args.trust_model,
-        sensing=args.sensing,
+        sensing=sensings,
     )
     t0 = time.perf_counter()
     if args.backend == "ray":
@@ -360,7 +397,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         rows = run_local(tasks, workers=args.workers, progress=not args.no_progress)
     elapsed = time.perf_counter() - t0
-    summary = summarize(rows, pursuers, evaders)
+    summary = summarize(rows, pursuers, evaders, sensings)
     meta = {
         "starts": args.starts,
         "seed": args.seed,
@@ -372,7 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "backend": args.backend,
         "wall_s": elapsed,
         "games": len(tasks),
-        "sensing": args.sensing,
+        "sensing": sensings[0] if len(sensings) == 1 else sensings,
     }
     paths = write_outputs(args.out, rows, summary, meta)
     print(markdown_table(summary))

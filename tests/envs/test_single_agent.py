@@ -282,3 +282,17 @@ def test_the_world_renders_what_the_visual_pursuer_sees_with_the_envs_noise() ->
     assert all(isinstance(o, VisualObservation) for o in frames.values())
     a, b = (np.argwhere(o.image.any(axis=2)).mean(axis=0) for o in frames.values())
     assert 0.0 < np.abs(a - b).max() < 5.0  # the same scene, noisy centres: noise= reached the frames
+
+
+def test_a_body_turning_evader_sets_the_pursuer_envs_body_mode() -> None:
+    from policies.registry import make_evader
+
+    env = PursuerEnv(make_evader("body-turner"), max_time=1.0)
+    assert env.world.controlled_body
+    env.reset(seed=0)
+    heading = env.world.heading
+    for _ in range(20):
+        env.step(np.zeros(2, dtype=np.float32))
+    assert env.world.heading != heading  # the evader turned its own body
+    with pytest.raises(ValueError, match="needs evader_body='controlled'"):
+        PursuerEnv(make_evader("body-turner"), evader_body="velocity")

@@ -81,7 +81,7 @@ def test_every_option_of_every_command_says_what_it_does_and_its_default(module:
         (["--dt", "0"], "argument --dt: expected a positive number, got '0'"),
         (["--max-time", "nan"], "argument --max-time: expected a positive number"),
         (["--evaders", "telepathic"], "unknown evader 'telepathic'"),
-        (["--pursuers", "visual-omni:magic"], "visual-omni:ARG takes 'paper' or an estimator of"),
+        (["--pursuers", "visual-omni:magic"], "visual-omni:ARG takes 'paper', 'robust' or an estimator of"),
         (["--evader-model", "/nonexistent/model"], "no model at /nonexistent/model"),
     ],
 )

@@ -119,3 +119,32 @@ def test_the_league_has_a_sensing_axis(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["benchmark", "league", "--sensing", "foggy"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_several_presets_make_one_block_each_and_a_sensing_column(tmp_path):
+    starts = league.league_starts(1, seed=4, half_angle=0.5)
+    kwargs = dict(seed=4, dt=0.01, max_time=2.0, params=GameParams())
+    tasks = league.league_tasks(["feedback"], ["straight", "random"], starts, sensing=("paper", "ideal"), **kwargs)
+    assert [t.sensing for t in tasks] == ["paper", "paper", "ideal", "ideal"]
+    with pytest.raises(ValueError, match="at least one sensing"):
+        league.league_tasks(["feedback"], ["random"], starts, sensing=(), **kwargs)
+    rows = league.run_local(tasks, workers=1, progress=False)
+    summary = league.summarize(rows, ["feedback"], ["straight", "random"])
+    assert [(s.sensing, s.evader) for s in summary] == [
+        ("paper", "straight"),
+        ("paper", "random"),
+        ("ideal", "straight"),
+        ("ideal", "random"),
+    ]
+    table = league.markdown_table(summary).splitlines()
+    assert table[0].startswith("| sensing | pursuer |") and table[2].startswith("| paper | feedback | straight |")
+    one = league.markdown_table([s for s in summary if s.sensing == "ideal"]).splitlines()
+    assert one[0].startswith("| pursuer |")  # one preset: the table of before, no sensing column
+    rc = cli.main(
+        ["benchmark", "league", "--pursuers", "feedback", "--evaders", "random", "--starts", "1", "--workers", "1"]
+        + ["--sensing", "paper", "realistic", "--no-progress", "--out", str(tmp_path)]
+    )
+    assert rc == 0
+    md = (tmp_path / "league.md").read_text()
+    assert "the paper world; the realistic world" in md and "| realistic | feedback | random |" in md
+    assert json.loads((tmp_path / "league.json").read_text())["meta"]["sensing"] == ["paper", "realistic"]

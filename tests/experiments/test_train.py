@@ -266,3 +266,35 @@ def test_a_missing_tensorboard_is_said_not_silently_skipped(tmp_path, monkeypatc
     with pytest.warns(UserWarning, match="tensorboard is not installed"):
         result = train(cfg)
     assert result.metadata["tensorboard_log"] is None and not (tmp_path / "run" / "tb").exists()
+
+
+def test_a_sensing_adversary_trains_with_its_body_and_plays_as_trained(tmp_path, capsys):
+    """train-evader --evader-body controlled --sensing paper: the model turns its body (3 actions, the body
+    fields in its observation), its metadata says so, and it plays in that mode from the safe export."""
+    out = tmp_path / "body"
+    argv = ["train-evader", "--pursuer", "visual-conventional:paper", "--sensing", "paper"]
+    argv += ["--evader-body", "controlled", "--algo", "a2c", "--timesteps", "32", "--n-envs", "1"]
+    argv += ["--vec-env", "dummy", "--max-time", "1", "--eval-starts", "1", "--no-progress", "--out", str(out)]
+    assert cli.main(argv) == 0
+    assert "vs visual-conventional:paper" in capsys.readouterr().out
+    meta = load_metadata(out)
+    assert meta["evader_body"] == "controlled" and meta["sensing"] == "paper"
+    assert meta["observation"]["fields"][-2:] == ["sin_body", "cos_body"]
+    assert meta["policy"]["action_space"]["shape"] == [3]
+    evader = make_evader(f"model:{out}")
+    assert evader.evader_body == "controlled"
+    from pursuit_env.envs.simulate import simulate
+
+    ep = simulate(make_pursuer("feedback"), evader, (1.0, 2.0), max_time=1.0, seed=3)
+    assert ep.evader_heading.std() > 0  # the body turned: it follows the model's rate, not a fixed mode
+
+
+def test_training_refuses_a_body_mode_or_a_sensing_it_cannot_play(tmp_path):
+    with pytest.raises(ValueError, match="sensing must be one of"):
+        _cfg(tmp_path, sensing="foggy")
+    with pytest.raises(ValueError, match="evader_body"):
+        _cfg(tmp_path, evader_body="sideways")
+    with pytest.raises(ValueError, match="evader training"):
+        _cfg(tmp_path, role="pursuer", opponent="random", evader_body="controlled")
+    with pytest.raises(ValueError, match="no evader body"):
+        make_vec_env(_cfg(tmp_path, evader_body="controlled", vec_env="native"), None, None)

@@ -333,3 +333,60 @@ def test_export_safe_turns_a_trusted_zip_into_the_safe_export(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
         model_io.main(["export", str(tmp_path / "nothing")])
     assert err.value.code == 2 and "no model at" in capsys.readouterr().err
+
+
+# --- evaders that turn their own body (evader_body="controlled", Evader-v1) -----------------------------------
+
+
+def _body_meta() -> dict:
+    meta = _meta("evader", max_time=MAX_TIME, r_max=R_MAX)
+    meta["evader_body"] = "controlled"
+    meta["observation"] = observation_layout("evader", controlled_body=True)
+    return meta
+
+
+def test_a_body_turning_evader_observes_its_body_and_returns_its_turn_rate() -> None:
+    from pursuit_env.game.engine import MAX_BODY_RATE
+
+    model = FakeModel([0.6, 0.8, -0.5])
+    evader = LearnedEvader(model=model, metadata=_body_meta())
+    assert evader.evader_body == "controlled"
+    evader.reset(GameParams(), np.random.default_rng(0), 0.05)
+    pose, position = np.array([0.0, 0.0, np.pi / 2]), np.array([1.0, 2.0])
+    obs = evader_observation(pose, position, 0.5, np.zeros(2), 0.05)
+    obs["body_heading"] = 0.3
+    out = evader.act(obs)
+    assert out.shape == (3,)
+    np.testing.assert_allclose(out[:2], GameParams().v_evader * np.array([0.6, 0.8]), rtol=1e-6)
+    assert out[2] == pytest.approx(-0.5 * MAX_BODY_RATE)
+    seen = model.seen[-1]
+    assert seen.shape == (sp.N_EVADER_OBS + 2,)
+    want = sp.body_relative_heading(tuple(pose), tuple(position), 0.3)
+    np.testing.assert_allclose(seen[-2:], want, rtol=1e-6)
+    del obs["body_heading"]
+    with pytest.raises(ValueError, match="body_heading"):
+        evader.act(obs)
+
+
+def test_the_body_layout_and_the_body_mode_must_agree() -> None:
+    meta = _body_meta()
+    meta["observation"] = observation_layout("evader")  # trained without the body fields, yet "controlled"
+    with pytest.raises(ValueError, match="retrain"):
+        LearnedEvader(model=FakeModel([0.0, 0.0, 0.0]), metadata=meta)
+    plain = _meta("evader")
+    assert LearnedEvader(model=FakeModel([0.0, 0.0]), metadata=plain).evader_body == "velocity"
+    bad = {**_body_meta(), "evader_body": "sideways"}
+    with pytest.raises(ValueError, match="evader_body"):
+        LearnedEvader(model=FakeModel([0.0, 0.0, 0.0]), metadata=bad)
+    pursuer = {**_meta("pursuer"), "evader_body": "controlled"}
+    with pytest.raises(ValueError, match="evader_body"):
+        LearnedPursuer(model=FakeModel([0.0, 0.0]), metadata=pursuer)
+
+
+def test_a_body_turning_evaders_spaces_have_the_body_fields_and_the_rate() -> None:
+    obs_space, act_space = model_io.expected_spaces(_body_meta())
+    assert obs_space.shape == (sp.N_EVADER_OBS + 2,) and act_space.shape == (3,)
+    model_io.check_spaces(obs_space, act_space, _body_meta(), "test")
+    plain_obs, plain_act = model_io.expected_spaces(_meta("evader", max_time=MAX_TIME, r_max=R_MAX))
+    with pytest.raises(ValueError, match="observes"):
+        model_io.check_spaces(plain_obs, plain_act, _body_meta(), "test")

@@ -48,6 +48,7 @@ def _callbacks() -> Any:
                 cfg.evaluation_dt,
                 cfg.max_time,
                 cfg.eval_seed,
+                cfg.sensing,
             )
             summary = summarize(results, cfg.max_time)
             entry = {"timesteps": int(self.num_timesteps), "summary": summary, "per_start": results}

@@ -27,6 +27,27 @@ def shaping_option(text: str) -> float | str:
     return "value" if text == "value" else non_negative_float(text)
 
 
+def curriculum_option(text: str) -> tuple[float, float, int]:
+    """--curriculum r0:r1:steps (the numbers' ranges are checked by TrainConfig)."""
+    from pursuit_env.experiments.training.starts import parse_curriculum
+
+    try:
+        return parse_curriculum(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from err
+
+
+def net_arch_option(text: str) -> tuple[int, ...]:
+    """--net-arch W1,W2,...: the MLP's hidden layer widths."""
+    try:
+        widths = tuple(int(w) for w in text.split(","))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"net-arch must be comma-separated widths (256,256), got {text!r}") from err
+    if not widths or min(widths) < 1:
+        raise argparse.ArgumentTypeError(f"net-arch widths must be positive, got {text!r}")
+    return widths
+
+
 TRAINING_OUTPUTS = ["model.zip", "model.json", "model.npz", "checkpoints", "tb"]
 """What a training run writes into --out (a second run into the same folder needs --overwrite)."""
 
@@ -54,6 +75,14 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
         default=1.0,
         help="reward shaping: a distance-shaping weight, or 'value' (potential = the game value)",
     )
+    p.add_argument(
+        "--curriculum",
+        type=curriculum_option,
+        default=None,
+        help="r0:r1:steps: the starts' outer radius grows linearly from r0 to r1 (<= --start-radius-max) over "
+        "the first steps training steps (default: none, the whole annulus from the start)",
+    )
+    p.add_argument("--net-arch", type=net_arch_option, default=(64, 64), help="hidden layer widths, e.g. 256,256")
     p.add_argument("--gamma", type=positive_float, default=0.99, help="discount factor, in (0, 1]")
     p.add_argument("--learning-rate", type=positive_float, default=3e-4, help="the optimizer's learning rate")
     p.add_argument("--eval-freq", type=non_negative_int, default=0, help="evaluate every N steps (0: only at the end)")
@@ -112,6 +141,10 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         progress=not args.no_progress,
         verbose=args.verbose,
         trust_model=args.trust_model,
+        sensing=getattr(args, "sensing", "ideal"),
+        evader_body=getattr(args, "evader_body", "velocity"),
+        curriculum=getattr(args, "curriculum", None),
+        net_arch=tuple(getattr(args, "net_arch", (64, 64))),
     )
 
 

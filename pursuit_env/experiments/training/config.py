@@ -8,8 +8,10 @@ from pathlib import Path
 
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
+from pursuit_env.game.engine import check_evader_body
 from pursuit_env.game.value import check_domain
 from pursuit_env.params import GameParams
+from pursuit_env.sensing import SENSING_PRESETS
 
 ALGOS = ("ppo", "sac", "td3", "a2c")
 VEC_ENV_KINDS = ("auto", "native", "subproc", "dummy")
@@ -24,6 +26,8 @@ class TrainConfig:
 
     ``start_pool`` = 0 draws every start from the env's annulus 1.05 l <= r <= start_radius_max (uniform in
     area); K > 0 draws K starts from that annulus once (from ``seed``) and samples episodes among them.
+    ``curriculum`` = (r0, r1, steps) instead grows the annulus's outer radius linearly from r0 to r1 over the
+    first ``steps`` training steps (`starts.Curriculum`); r1 <= start_radius_max.
     Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt``.
     """
 
@@ -54,6 +58,9 @@ class TrainConfig:
     torch_threads: int = 1
     verbose: int = 0
     trust_model: bool = False  # a model:PATH opponent may load from SB3's zip (runs code from it)
+    sensing: str = "ideal"  # the world's sensing preset (pursuit_env.sensing); "ideal" adds the 0.5 px reference noise
+    evader_body: str = "velocity"  # "controlled": the evader turns its own body (a third action, Evader-v1)
+    curriculum: tuple[float, float, int] | None = None  # (r0, r1, steps): the start radii's schedule (starts.py)
 
     def __post_init__(self) -> None:
         if self.role not in ("evader", "pursuer"):
@@ -76,11 +83,41 @@ class TrainConfig:
             raise ValueError(f"eval_dt must be positive and finite, got {self.eval_dt!r}")
         if not (0 < self.gamma <= 1):
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        if self.sensing not in SENSING_PRESETS:
+            raise ValueError(f"sensing must be one of {SENSING_PRESETS}, got {self.sensing!r}")
+        check_evader_body(self.evader_body)
+        if self.evader_body != "velocity" and self.role != "evader":
+            raise ValueError(
+                f"evader_body {self.evader_body!r} is for evader training; an opponent evader's body mode is its own"
+            )
         Shaping.of(self.shaping, self.params)  # a non-negative weight or "value" (raises otherwise)
         # the evaluation's regrets and the start pool need the game value: refuse before any training
         check_domain(self.params, "training (its regrets are against the game value)")
         if not self.start_radius_max > sp.START_RADIUS_FACTOR * self.params.l:
             raise ValueError(f"start_radius_max must exceed 1.05 l, got {self.start_radius_max!r}")
+        if not self.net_arch or any(isinstance(w, bool) or int(w) != w or w < 1 for w in self.net_arch):
+            raise ValueError(f"net_arch must be one or more positive layer widths, got {self.net_arch!r}")
+        self._check_curriculum()
+
+    def _check_curriculum(self) -> None:
+        if self.curriculum is None:
+            return
+        try:
+            r0, r1, steps = self.curriculum
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"curriculum must be (r0, r1, steps), got {self.curriculum!r}") from err
+        r_min = sp.START_RADIUS_FACTOR * self.params.l
+        if not (math.isfinite(r0) and math.isfinite(r1) and r_min < r0 <= r1 <= self.start_radius_max):
+            raise ValueError(
+                f"curriculum: need 1.05 l = {r_min:g} < r0 <= r1 <= start_radius_max = {self.start_radius_max:g}, "
+                f"got r0 = {r0!r}, r1 = {r1!r}"
+            )
+        if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+            raise ValueError(f"curriculum: steps must be a positive integer, got {steps!r}")
+        if self.start_pool:
+            raise ValueError(f"curriculum and start_pool = {self.start_pool} exclude each other: choose one")
+        if self.role == "evader" and self.opponent == "open-loop":
+            raise ValueError("curriculum: the open-loop pursuer plans a fixed start pool; use start_pool instead")
 
     @property
     def evaluation_dt(self) -> float:

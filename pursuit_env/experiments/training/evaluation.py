@@ -26,16 +26,27 @@ def evaluate(
     dt: float,
     max_time: float,
     seed: int = 0,
+    sensing: str = "ideal",
 ) -> list[dict[str, Any]]:
-    """Play ``make_pair() -> (pursuer, evader)`` from every start with `simulate`; per start: the game value,
-    whether it was captured, the capture time and the regret (capture time - value; NaN if not captured)."""
+    """Play ``make_pair() -> (pursuer, evader)`` from every start with `simulate` under ``sensing`` (the ideal
+    world with the reference 0.5 px noise, or a preset with its own); per start: the game value, whether it was
+    captured, the capture time and the regret (capture time - value; NaN if not captured). The evader's body
+    mode is its own (`simulate` reads its ``evader_body``)."""
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     values = np.asarray(game_value(starts[:, 0], starts[:, 1], params), dtype=float)
     out = []
     for i, (start, value) in enumerate(zip(starts, values, strict=True)):
         pursuer, evader = make_pair()
         ep = simulate(
-            pursuer, evader, start, params=params, dt=dt, max_time=max_time, seed=seed + i, noise=REFERENCE_NOISE
+            pursuer,
+            evader,
+            start,
+            params=params,
+            dt=dt,
+            max_time=max_time,
+            seed=seed + i,
+            sensing=sensing,
+            noise=REFERENCE_NOISE if sensing == "ideal" else None,
         )
         tc = float(ep.capture_time) if ep.captured else math.nan
         out.append(

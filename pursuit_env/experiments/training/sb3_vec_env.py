@@ -1,4 +1,4 @@
-"""The SB3 `VecEnv` adapter of the native numpy vector envs (same-step autoreset, start pools)."""
+"""The SB3 `VecEnv` adapter of the native numpy vector envs (same-step autoreset, start pools, curricula)."""
 
 from __future__ import annotations
 
@@ -7,17 +7,22 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
+from pursuit_env.experiments.training.starts import Curriculum
 
 # --- vectorized envs for SB3 ------------------------------------------------------------------------------------
 
 
 class _SameStepMixin:
-    """Adds a start pool to the native vector envs (vector.py); their `reset_games` is SB3's same-step reset."""
+    """Adds a start pool or a `Curriculum` (at ``timesteps``, the steps of all games so far, which the adapter
+    counts) to the native vector envs (vector.py); their `reset_games` is SB3's same-step reset."""
 
-    start_pool: np.ndarray | None = None
+    start_pool: np.ndarray | Curriculum | None = None
+    timesteps: int = 0
 
     def _starts(self, n: int, override: np.ndarray | None) -> np.ndarray:
         if override is None and self.start is None and self.start_pool is not None:
+            if isinstance(self.start_pool, Curriculum):
+                return self.start_pool.sample(n, self.rng, self.timesteps)
             return self.start_pool[self.rng.integers(len(self.start_pool), size=n)].copy()
         return super()._starts(n, override)
 
@@ -58,6 +63,7 @@ class NativeVecEnv(_sb3_vec_env_base()):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         low, high = self.action_space.low, self.action_space.high
         obs, reward, term, trunc, info = self.env.step(np.clip(self._actions, low, high))
+        self.env.timesteps += self.num_envs
         done = term | trunc
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if np.any(done):

@@ -12,7 +12,9 @@ This module holds only the command line; the machinery shared with `train_pursue
 `trainer` (`train`) and `command_line` (the common flags).
 
 Example: ``pursuit-env train-evader --pursuer pure-pursuit --timesteps 100000 --out runs/evader-pp``;
-the model is then ``--evader model:runs/evader-pp`` in ``play`` and in the benchmark.
+the model is then ``--evader model:runs/evader-pp`` in ``play`` and in the benchmark. A sensing adversary
+(issue 15): ``--pursuer visual-conventional:paper --sensing realistic --evader-body controlled`` trains an
+evader that also turns its body, against Algorithm 1 as printed in the realistic world.
 """
 
 from __future__ import annotations
@@ -31,11 +33,24 @@ from pursuit_env.experiments.training.command_line import (
 )
 from pursuit_env.experiments.training.opponents import PURSUER_CHOICES, build_pursuer
 from pursuit_env.experiments.training.trainer import train
+from pursuit_env.sensing import SENSING_PRESETS
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = command_parser("pursuit-env train-evader", __doc__)
     parser.add_argument("--pursuer", default="feedback", help=f"fixed pursuer: {', '.join(PURSUER_CHOICES)}")
+    parser.add_argument(
+        "--sensing",
+        choices=SENSING_PRESETS,
+        default="ideal",
+        help="the world's sensing preset, for a visual pursuer (ideal: with the reference 0.5 px noise)",
+    )
+    parser.add_argument(
+        "--evader-body",
+        choices=("velocity", "controlled"),
+        default="velocity",
+        help="controlled: the evader also turns its body (a third action, as in Evader-v1) to hide its markers",
+    )
     add_common_arguments(parser, "runs/evader")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     pool = args.start_pool if args.start_pool is not None else (64 if args.pursuer == "open-loop" else 0)

@@ -27,6 +27,14 @@ from pursuit_env.experiments.training.training_envs import make_vec_env, vec_env
 # --- training --------------------------------------------------------------------------------------------------
 
 
+def action_description(cfg: TrainConfig) -> str:
+    """What the model's action means, for its metadata."""
+    if cfg.role == "pursuer":
+        return "wheel speeds (u1, u2) in [-Vp, Vp]"
+    body = ", and the body's turn rate / MAX_BODY_RATE in [-1, 1]" if cfg.evader_body == "controlled" else ""
+    return "velocity/Ve in the reduced frame, unit disc" + body
+
+
 def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
     """The metadata of a model of ``cfg`` that is known before training."""
     import stable_baselines3
@@ -54,10 +62,10 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
             "description": "training reward: time survived per step (evader) / minus it (pursuer) plus "
             "shaping*(r'-r)/Vp (evader) / minus it (pursuer); evaluation uses the true capture time",
         },
-        "observation": observation_layout(cfg.role),
-        "action": "velocity/Ve in the reduced frame, unit disc"
-        if cfg.role == "evader"
-        else "wheel speeds (u1, u2) in [-Vp, Vp]",
+        "observation": observation_layout(cfg.role, cfg.evader_body == "controlled"),
+        "action": action_description(cfg),
+        "evader_body": cfg.evader_body,
+        "sensing": cfg.sensing,
         "seed": cfg.seed,
         "n_envs": cfg.n_envs,
         "vec_env": vec_env_kind(cfg),

@@ -18,7 +18,10 @@ from pursuit_env.sensing import REFERENCE_NOISE
 
 
 def native_vector_possible(cfg: TrainConfig) -> bool:
-    """Whether the opponent has a batched policy for the native vector env (`policies.registry`)."""
+    """Whether the opponent has a batched policy for the native vector env (`policies.registry`), which has no
+    camera and no evader body: so only with the evader's body following its velocity."""
+    if cfg.evader_body != "velocity":
+        return False
     return cfg.opponent in (BATCH_PURSUERS if cfg.role == "evader" else BATCH_EVADERS)
 
 
@@ -26,6 +29,8 @@ def vec_env_kind(cfg: TrainConfig) -> str:
     """The vector env ``cfg`` gets: native where possible under "auto", else subproc (>1 env and core) or dummy."""
     if cfg.vec_env == "native" and not native_vector_possible(cfg):
         batched = sorted(BATCH_PURSUERS if cfg.role == "evader" else BATCH_EVADERS)
+        if cfg.evader_body != "velocity":
+            raise ValueError(f"the native vector env has no evader body: evader_body {cfg.evader_body!r} needs subproc")
         raise ValueError(f"the native vector env plays only the batched opponents {batched}, not {cfg.opponent!r}")
     if cfg.vec_env != "auto":
         return cfg.vec_env
@@ -47,12 +52,20 @@ def make_single_env(
         start_radius_max=cfg.start_radius_max,
         shaping=cfg.shaping,
     )
+    # a visual opponent sees the world's frames: in the ideal world with the reference 0.5 px noise, under the
+    # other presets with their own noise model
+    noise = REFERENCE_NOISE if cfg.sensing == "ideal" else None
     if cfg.role == "evader":
-        # a visual opponent sees the world's frames with the reference 0.5 px noise
         pursuer = build_pursuer(cfg.opponent, plan_cache, cfg.trust_model)
-        env: gym.Env = EvaderEnv(pursuer=pursuer, noise=REFERENCE_NOISE, **common)
+        env: gym.Env = EvaderEnv(
+            pursuer=pursuer, noise=noise, sensing=cfg.sensing, evader_body=cfg.evader_body, **common
+        )
     else:
-        env = PursuerEnv(evader=build_evader(cfg.opponent, cfg.trust_model), pursuer_obs="state", **common)
+        evader = build_evader(cfg.opponent, cfg.trust_model)
+        body = getattr(evader, "evader_body", "velocity")
+        env = PursuerEnv(
+            evader=evader, pursuer_obs="state", sensing=cfg.sensing, evader_body=body, **common
+        )
     return StartPool(env, pool, seed) if pool is not None else env
 
 

@@ -33,7 +33,7 @@ def test_the_preset_refuses_what_it_fixes_and_unknown_presets() -> None:
         VisualPursuer("conventional", preset="paper", aux_frames=40)
     with pytest.raises(ValueError, match=r"\['filter'\]"):
         VisualPursuer("conventional", preset="paper", filter=FilterConfig(gate=4.0))
-    with pytest.raises(ValueError, match="preset must be None or 'paper'"):
+    with pytest.raises(ValueError, match=r"preset must be None or one of \['paper', 'robust'\]"):
         VisualPursuer("conventional", preset="thesis")
     with pytest.raises(ValueError, match="normalize must be a bool"):
         VisualPursuer("conventional", normalize=1)
