@@ -45,6 +45,8 @@ from policies.model_io import (
     save_metadata,
     validate_metadata,
 )
+from policies.model_io.metadata import model_symmetry
+from policies.symmetry import fold_state, unfold_wheels
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
@@ -138,17 +140,29 @@ class LearnedEvader(_Learned):
 class LearnedPursuer(_Learned):
     """A pursuer driven by an SB3 model trained on `PursuitEvasion/Pursuer-v0` (scripts/train_pursuer.py).
 
-    It observes the reduced state (x, y) (Eq. 1) and returns wheel speeds (u1, u2) clipped to [-Vp, Vp].
+    It observes the reduced state (x, y) (Eq. 1) and returns wheel speeds (u1, u2) clipped to [-Vp, Vp]. A model
+    trained with a mirror fold (its metadata's ``symmetry``, `policies.symmetry`) is fed the folded state and its
+    wheel speeds are unfolded, as in training.
     """
 
     role = "pursuer"
     observation_kind = "state"
 
+    @property
+    def symmetry(self) -> str:
+        """The model's mirror fold ("none", "front-back" or "mirror")."""
+        return model_symmetry(self.metadata)
+
     def act(self, observation: np.ndarray) -> np.ndarray:
         q = np.asarray(observation, dtype=np.float32)
         if q.shape != (2,):
             raise ValueError(f"LearnedPursuer: the observation is the reduced state (2,), got shape {q.shape}")
-        return validate_wheel_speeds(self.predict(q), self.params, "LearnedPursuer")
+        symmetry = self.symmetry
+        if symmetry == "none":
+            return validate_wheel_speeds(self.predict(q), self.params, "LearnedPursuer")
+        folded, sx, sy = fold_state(q, symmetry)
+        u = unfold_wheels(self.predict(folded), sx, sy)
+        return validate_wheel_speeds(u, self.params, "LearnedPursuer")
 
 
 class ModelEvader:

@@ -24,6 +24,7 @@ from policies.model_io.constants import (
     ROLES,
 )
 from policies.model_io.files import model_files
+from policies.symmetry import SYMMETRIES
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game.engine import EVADER_BODY_MODES
 from pursuit_env.params import GameParams
@@ -148,7 +149,17 @@ def validate_metadata(meta: Any, where: str = "metadata") -> dict[str, Any]:
         raise ValueError(f"{where}: 'evader_body' must be one of {EVADER_BODY_MODES}, got {_short(body)}")
     if body == "controlled" and role != "evader":
         raise ValueError(f"{where}: 'evader_body' 'controlled' is an evader's, but the role is {role!r}")
+    symmetry = meta.get("symmetry", "none")  # older models have none
+    if not isinstance(symmetry, str) or symmetry not in SYMMETRIES:
+        raise ValueError(f"{where}: 'symmetry' must be one of {SYMMETRIES}, got {_short(symmetry)}")
+    if symmetry != "none" and role != "pursuer":
+        raise ValueError(f"{where}: 'symmetry' {symmetry!r} folds a pursuer's reduced state, but the role is {role!r}")
     return {**meta, "algo": algo.lower()}
+
+
+def model_symmetry(meta: dict[str, Any]) -> str:
+    """The mirror fold the model was trained with (`policies.symmetry`; "none" for models without the key)."""
+    return meta.get("symmetry", "none")
 
 
 def check_observation_layout(meta: dict[str, Any], role: str) -> None:

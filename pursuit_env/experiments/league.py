@@ -263,6 +263,72 @@ def markdown_table(summary: Sequence[PairSummary]) -> str:
     return "\n".join(lines)
 
 
+REFERENCE_PURSUER = "feedback"
+"""The state law (Theorem 1 on the true state): the in-world bound a visual pursuer is compared with."""
+
+
+def excess_over_reference(
+    rows: Iterable[dict], pursuers: Sequence[str], evaders: Sequence[str], reference: str = REFERENCE_PURSUER
+) -> list[dict]:
+    """Per (sensing, pursuer, evader) other than the reference: the capture time minus the reference pursuer's on
+    the same start (the same coordinates: a forward camera's pursuer gets starts in its view, so compare it with
+    ``--start-cone-of`` that pursuer), evader and world, as a fraction of the game value, over the starts both
+    captured (mean and max), and how many starts the reference captured that the pursuer did not. In a world
+    whose wheels slip the game value is out of every pursuer's reach; this is what the camera costs on top."""
+    rows = list(rows)
+
+    def key(r: dict) -> tuple:
+        return r.get("sensing", "ideal"), r["evader"], r["x0"], r["y0"]
+
+    ref = {key(r): r for r in rows if r["pursuer"] == reference}
+    out = []
+    sensings = list(dict.fromkeys(r.get("sensing", "ideal") for r in rows))
+    for preset, p, e in ((s, p, e) for s in sensings for p in pursuers for e in evaders):
+        if p == reference:
+            continue
+        pairs = [
+            (r, ref[key(r)])
+            for r in rows
+            if r["pursuer"] == p and r["evader"] == e and r.get("sensing", "ideal") == preset and key(r) in ref
+        ]
+        if not pairs:
+            continue
+        both = np.array(
+            [(a["capture_time"] - b["capture_time"]) / b["value"] for a, b in pairs if a["captured"] and b["captured"]]
+        )
+        missed = sum(1 for a, b in pairs if b["captured"] and not a["captured"])
+        out.append(
+            {
+                "sensing": preset,
+                "pursuer": p,
+                "evader": e,
+                "games": len(pairs),
+                "both_captured": len(both),
+                "missed": missed,
+                "mean_excess": float(both.mean()) if len(both) else math.nan,
+                "max_excess": float(both.max()) if len(both) else math.nan,
+            }
+        )
+    return out
+
+
+def excess_table(excess: Sequence[dict], reference: str = REFERENCE_PURSUER) -> str:
+    """Markdown of `excess_over_reference`."""
+    lines = [
+        f"| sensing | pursuer | evader | games | captured by both | missed where {reference} captured "
+        f"| mean excess over {reference} (% of value) | max excess (% of value) |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for x in excess:
+        mean = f"{100 * x['mean_excess']:+.2f}" if math.isfinite(x["mean_excess"]) else "-"
+        worst = f"{100 * x['max_excess']:+.2f}" if math.isfinite(x["max_excess"]) else "-"
+        lines.append(
+            f"| {x['sensing']} | {x['pursuer']} | {x['evader']} | {x['games']} | {x['both_captured']} | "
+            f"{x['missed']} | {mean} | {worst} |"
+        )
+    return "\n".join(lines)
+
+
 OUTPUT_FILES = {"markdown": "league.md", "csv": "league.csv", "games_csv": "league_games.csv", "json": "league.json"}
 """The files the league writes into its output folder."""
 
@@ -285,7 +351,17 @@ def write_outputs(out_dir: Path, rows: list[dict], summary: list[PairSummary], m
     """Markdown, CSV (per pair and per game) and JSON outputs (strict JSON: a NaN or inf is null)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {key: out_dir / name for key, name in OUTPUT_FILES.items()}
-    paths["markdown"].write_text(f"# League\n\n{meta_line(meta)}\n\n{markdown_table(summary)}\n")
+    text = f"# League\n\n{meta_line(meta)}\n\n{markdown_table(summary)}\n"
+    pursuers = list(dict.fromkeys(s.pursuer for s in summary))
+    evaders = list(dict.fromkeys(s.evader for s in summary))
+    excess = excess_over_reference(rows, pursuers, evaders) if REFERENCE_PURSUER in pursuers else []
+    if excess:
+        text += (
+            f"\nAgainst the state law in the same world (`{REFERENCE_PURSUER}`: Theorem 1 on the true state, same "
+            "start, evader and seed): the capture time's excess over its capture time, as a % of the game value, "
+            f"over the starts both captured.\n\n{excess_table(excess)}\n"
+        )
+    paths["markdown"].write_text(text)
     with paths["csv"].open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(asdict(summary[0])))
         w.writeheader()
@@ -311,8 +387,12 @@ def meta_line(meta: dict) -> str:
     return (
         f"Sensing: {world} (docs/sensing.md). "
         f"{meta['starts']} starts per pair (seed {meta['seed']}, r in [{meta['r_min']}, {meta['r_max']}] l, "
-        "all angles; "
-        "the forward conventional camera's pursuer starts within 90 % of its half-FOV, Theorem 2's premise), "
+        + (
+            f"every pursuer starts where {meta['start_cone_of']} does, "
+            if meta.get("start_cone_of")
+            else "all angles; "
+        )
+        + "the forward conventional camera's pursuer starts within 90 % of its half-FOV, Theorem 2's premise), "
         f"dt = {meta['dt']} s, max_time = {meta['max_time']} s, params {meta['params']}; regret = capture time "
         f"- game value, over captured games."
     )
@@ -352,6 +432,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "docs/sensing.md)",
     )
     parser.add_argument("--starts", type=positive_int, default=40, help="starts per pursuer (seeded)")
+    parser.add_argument(
+        "--start-cone-of",
+        type=pursuer_spec,
+        default=None,
+        help="give every pursuer the starts of this one (e.g. a forward camera's, in its view), so that all play "
+        "the same starts and the table against the state law compares them all",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and of every game")
     parser.add_argument("--dt", type=positive_float, default=0.01, help="time step (s)")
     parser.add_argument("--max-time", type=positive_float, default=30.0, help="a game's time limit (s)")
@@ -373,7 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.sensing_adversaries:
         evaders += [e for e in SENSING_ADVERSARIES if e not in evaders]
     sensings = list(dict.fromkeys(args.sensing))
-    cones = {p: start_cone(p) for p in pursuers}
+    cones = {p: start_cone(args.start_cone_of or p) for p in pursuers}
 
     def starts(pursuer: str):
         return league_starts(args.starts, args.seed, half_angle=cones[pursuer])
@@ -410,6 +497,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "wall_s": elapsed,
         "games": len(tasks),
         "sensing": sensings[0] if len(sensings) == 1 else sensings,
+        "start_cone_of": args.start_cone_of,
     }
     paths = write_outputs(args.out, rows, summary, meta)
     print(markdown_table(summary))

@@ -148,3 +148,38 @@ def test_several_presets_make_one_block_each_and_a_sensing_column(tmp_path):
     md = (tmp_path / "league.md").read_text()
     assert "the paper world; the realistic world" in md and "| realistic | feedback | random |" in md
     assert json.loads((tmp_path / "league.json").read_text())["meta"]["sensing"] == ["paper", "realistic"]
+
+
+def test_the_excess_over_the_state_law_compares_the_same_start_and_world():
+    def row(p, e, i, t, value=4.0, sensing="realistic"):
+        captured = not math.isnan(t)
+        return {"sensing": sensing, "pursuer": p, "evader": e, "start_index": i, "x0": 1.0 + i, "y0": 2.0,
+                "captured": captured, "capture_time": t, "value": value}
+
+    rows = [
+        row("feedback", "optimal", 0, 4.2),
+        row("feedback", "optimal", 1, 4.4),
+        row("visual", "optimal", 0, 4.3),  # +0.1 s over the law: 2.5 % of the value
+        row("visual", "optimal", 1, math.nan),  # the law captured, the camera did not
+        row("visual", "optimal", 0, 9.0, sensing="ideal"),  # no law in that world: not compared
+        {**row("visual", "optimal", 2, 9.0), "start_index": 0, "x0": 7.0},  # the same index, another start
+    ]
+    (x,) = league.excess_over_reference(rows, ["feedback", "visual"], ["optimal"])
+    assert (x["sensing"], x["games"], x["both_captured"], x["missed"]) == ("realistic", 2, 1, 1)  # by coordinates
+    assert x["mean_excess"] == pytest.approx(0.025) and x["max_excess"] == pytest.approx(0.025)
+    assert "| realistic | visual | optimal | 2 | 1 | 1 | +2.50 | +2.50 |" in league.excess_table([x])
+
+
+def test_start_cone_of_gives_every_pursuer_the_same_starts(tmp_path):
+    rc = cli.main(
+        ["benchmark", "league", "--pursuers", "feedback", "pure-pursuit", "--evaders", "straight", "--starts", "2"]
+        + ["--start-cone-of", "visual-conventional", "--workers", "1", "--no-progress", "--out", str(tmp_path)]
+    )
+    assert rc == 0
+    games = json.loads((tmp_path / "league.json").read_text())["games"]
+    starts = {p: [(g["x0"], g["y0"]) for g in games if g["pursuer"] == p] for p in ("feedback", "pure-pursuit")}
+    assert starts["feedback"] == starts["pure-pursuit"]
+    assert all(abs(math.atan2(x, y)) <= 0.9 * math.radians(65) + 1e-9 for x, y in starts["feedback"])
+    md = (tmp_path / "league.md").read_text()
+    assert "every pursuer starts where visual-conventional does" in md
+    assert "| ideal | pure-pursuit | straight | 2 | 2 | 0 |" in md  # the table against the state law

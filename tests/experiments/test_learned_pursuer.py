@@ -112,3 +112,160 @@ def test_train_pursuer_cli_refuses_bad_options(tmp_path, capsys, argv, message) 
     with pytest.raises(SystemExit) as err:
         train_pursuer.main(["--evader", "optimal", "--out", str(tmp_path / "run"), *argv])
     assert err.value.code == 2 and message in capsys.readouterr().err
+
+
+# --- the mirror symmetry (--symmetry) ---------------------------------------------------------------------------
+
+from policies.learned import LearnedPursuer  # noqa: E402
+from policies.model_io import load_metadata, save_metadata, validate_metadata  # noqa: E402
+from policies.symmetry import SYMMETRIES, fold_state, unfold_wheels  # noqa: E402
+from pursuit_env.experiments.training.trainer import base_metadata  # noqa: E402
+from pursuit_env.experiments.training.training_envs import MirrorFold  # noqa: E402
+from pursuit_env.game.law import feedback_wheel_speeds  # noqa: E402
+from pursuit_env.params import GameParams  # noqa: E402
+
+
+def _random_states(n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    r = np.sqrt(rng.uniform(1.05**2, 25.0, n))
+    phi = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([r * np.sin(phi), r * np.cos(phi)], -1)
+
+
+@pytest.mark.parametrize("symmetry", SYMMETRIES)
+def test_fold_unfold_round_trip(symmetry) -> None:
+    q = _random_states(500)
+    folded, sx, sy = fold_state(q, symmetry)
+    np.testing.assert_array_equal(folded * np.stack([sx, sy], -1), q)
+    if symmetry != "none":
+        assert (folded[:, 1] >= 0).all()
+    if symmetry == "mirror":
+        assert (folded[:, 0] >= 0).all()
+    u = np.random.default_rng(1).uniform(-1, 1, (500, 2))
+    np.testing.assert_array_equal(unfold_wheels(unfold_wheels(u, sx, sy), sx, sy), u)
+    q32 = q.astype(np.float32)
+    assert fold_state(q32, symmetry)[0].dtype == np.float32 and fold_state(q32[0], symmetry)[0].shape == (2,)
+    assert unfold_wheels(u[0], sx[0], sy[0]).shape == (2,)
+
+
+def test_unfold_negates_for_the_back_and_swaps_for_the_left() -> None:
+    _, sx, sy = fold_state(np.array([[1.0, 2.0], [1.0, -2.0], [-1.0, 2.0], [-1.0, -2.0]]), "mirror")
+    u = np.tile([0.3, 0.9], (4, 1))
+    np.testing.assert_array_equal(unfold_wheels(u, sx, sy), [[0.3, 0.9], [-0.3, -0.9], [0.9, 0.3], [-0.9, -0.3]])
+    with pytest.raises(ValueError, match="symmetry must be one of"):
+        fold_state(np.zeros(2), "left-right")
+    with pytest.raises(ValueError, match=r"\(\.\.\., 2\)"):
+        fold_state(np.zeros(3))
+
+
+@pytest.mark.parametrize("symmetry", ["front-back", "mirror"])
+@pytest.mark.parametrize("dt", [0.05, 0.01])
+def test_the_law_is_exactly_symmetric_so_the_fold_loses_nothing(symmetry, dt) -> None:
+    p = GameParams()
+    q = _random_states(4000, seed=2)
+    folded, sx, sy = fold_state(q, symmetry)
+    np.testing.assert_allclose(
+        unfold_wheels(feedback_wheel_speeds(folded, p, dt), sx, sy), feedback_wheel_speeds(q, p, dt), atol=1e-12
+    )
+
+
+def test_symmetry_option_validation(tmp_path, capsys) -> None:
+    assert _cfg().symmetry == "none" and _cfg(symmetry="mirror").symmetry == "mirror"
+    with pytest.raises(ValueError, match="symmetry must be one of"):
+        _cfg(symmetry="left-right")
+    with pytest.raises(ValueError, match="pursuer"):
+        TrainConfig(role="evader", opponent="feedback", symmetry="mirror")
+    with pytest.raises(SystemExit) as err:
+        train_pursuer.main(["--evader", "optimal", "--out", str(tmp_path / "run"), "--symmetry", "flip"])
+    assert err.value.code == 2 and "--symmetry" in capsys.readouterr().err
+
+
+def test_native_env_folds_observations_and_unfolds_actions() -> None:
+    def env(symmetry: str) -> NativeVecEnv:
+        native = _PursuerVec(8, BatchOptimalEvader, dt=0.05, max_time=20.0)
+        venv = NativeVecEnv(native, symmetry)
+        venv.seed(3)
+        return venv
+
+    folded_env, raw_env = env("mirror"), env("none")
+    obs, raw = folded_env.reset(), raw_env.reset()
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        np.testing.assert_array_equal(obs, fold_state(raw, "mirror")[0])
+        assert (obs >= 0).all()
+        a = rng.uniform(-1, 1, (8, 2))
+        _, sx, sy = fold_state(raw, "mirror")
+        obs, r1, d1, i1 = folded_env.step(a)
+        raw, r2, d2, i2 = raw_env.step(unfold_wheels(a, sx, sy))
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        for info, raw_info in zip(i1, i2, strict=True):
+            if "terminal_observation" in info:
+                np.testing.assert_array_equal(
+                    info["terminal_observation"], fold_state(raw_info["terminal_observation"], "mirror")[0]
+                )
+
+
+def test_single_env_path_folds_too() -> None:
+    cfg = _cfg(opponent="random", vec_env="dummy", symmetry="front-back", n_envs=1)
+    env = make_single_env(cfg, None, 0, None)
+    assert isinstance(env, MirrorFold)
+    obs, _ = env.reset(seed=0, options={"start": np.array([1.0, -3.0])})
+    np.testing.assert_allclose(obs, [1.0, 3.0], atol=1e-5)
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+        assert obs[1] >= 0
+
+
+def _meta(**kw) -> dict:
+    return base_metadata(_cfg(**kw))
+
+
+def test_metadata_records_symmetry_and_curriculum_and_round_trips(tmp_path) -> None:
+    meta = _meta(symmetry="mirror", curriculum=(1.5, 5.0, 1000))
+    assert meta["symmetry"] == "mirror"
+    assert meta["start_distribution"]["kind"] == "curriculum"
+    assert meta["start_distribution"]["curriculum"] == {"r0": 1.5, "r1": 5.0, "steps": 1000}
+    assert _meta()["symmetry"] == "none" and "curriculum" not in _meta()["start_distribution"]
+    save_metadata(tmp_path / "m", meta)
+    back = load_metadata(tmp_path / "m")
+    assert back["symmetry"] == "mirror" and back["start_distribution"]["curriculum"]["steps"] == 1000
+    old = {k: v for k, v in meta.items() if k != "symmetry"}  # a model from before the option
+    assert LearnedPursuer(model=object(), metadata=old).symmetry == "none"
+    stamped = {**meta, "format": "pursuit-env-learned-policy"}
+    with pytest.raises(ValueError, match="'symmetry' must be one of"):
+        validate_metadata({**stamped, "symmetry": "flip"})
+    with pytest.raises(ValueError, match="role is 'evader'"):
+        validate_metadata({**stamped, "role": "evader", "observation": meta["observation"]})
+
+
+class _FakeModel:
+    """predict(obs) = a fixed, non-symmetric function of the observation (any network)."""
+
+    def __init__(self) -> None:
+        self.seen: list[np.ndarray] = []
+
+    def predict(self, obs, deterministic=True):
+        self.seen.append(np.array(obs))
+        x, y = float(obs[0]), float(obs[1])
+        return np.array([np.tanh(x - 0.3 * y), np.tanh(0.5 * x * y + 0.2)], dtype=np.float32), None
+
+
+@pytest.mark.parametrize("symmetry", ["front-back", "mirror"])
+def test_learned_pursuer_applies_the_fold(symmetry) -> None:
+    p = GameParams()
+    model = _FakeModel()
+    pol = LearnedPursuer(model=model, metadata=_meta(symmetry=symmetry))
+    pol.reset(p, np.random.default_rng(0), 0.05)
+    for x, y in _random_states(50, seed=5):
+        base = pol.act(np.array([abs(x), abs(y)], dtype=np.float32))
+        np.testing.assert_allclose(pol.act(np.array([abs(x), -abs(y)], dtype=np.float32)), -base)
+        q_left = np.array([-abs(x), abs(y)], dtype=np.float32)
+        left = pol.act(q_left)
+        np.testing.assert_allclose(left, base[::-1] if symmetry == "mirror" else model.predict(q_left)[0])
+    seen = np.array(model.seen)
+    assert (seen[:, 1] >= 0).all()
+    plain = LearnedPursuer(model=_FakeModel(), metadata=_meta())
+    plain.reset(p, np.random.default_rng(0), 0.05)
+    q = np.array([-1.0, -2.0], dtype=np.float32)
+    np.testing.assert_allclose(plain.act(q), _FakeModel().predict(q)[0], rtol=1e-6)

@@ -1,13 +1,15 @@
 """The accuracy table: the per-frame range error of each visual pipeline under each sensing preset, occlusion on.
 
 For each sensing preset ("paper", "ideal" with the reference 0.5 px image noise, "realistic"), each forced to
-``occlusion=True`` (the evader's body hides its own markers, Sec. 5), both cameras and three pipelines:
+``occlusion=True`` (the evader's body hides its own markers, Sec. 5), both cameras and four pipelines:
 
 * ``visual-CAMERA:paper``: Algorithm 1 as printed (Sec. 4: the SVD tensor of Eq. 24 on the raw 1D points, one
   frame per auxiliary view, no filter, no boundary layer);
 * ``visual-CAMERA``: ours, the default pursuer: the structured (Eq. 26) trifocal estimator on normalized points,
   averaged auxiliary views, a Kalman filter and a boundary layer;
-* ``visual-CAMERA:pattern``: ours, the pose fitted to whichever markers are seen, given the pattern.
+* ``visual-CAMERA:pattern``: ours, the pose fitted to whichever markers are seen, given the pattern;
+* ``visual-CAMERA:robust``: ours, the pattern fit with the drift-aware filter and the frames' latency
+  (``ROBUST_PIPELINE``), the pursuer built for the realistic sensing.
 
 Games are played from league starts (in view for the conventional camera) against the chosen evaders, and every
 step's RAW estimate (the estimator's output, before the filter) is compared with the true reduced state at the
@@ -51,6 +53,7 @@ PIPELINES: tuple[tuple[str, str], ...] = (
     ("Algorithm 1 as printed", ":paper"),
     ("ours: structured trifocal (default)", ""),
     ("ours: pattern pose fit", ":pattern"),
+    ("ours: robust (pattern fit, drift-aware filter, latency)", ":robust"),
 )
 """(name, suffix of the pursuer spec): the pipelines compared, the paper's first."""
 ESTIMATED = (0, 5)
@@ -291,7 +294,12 @@ def document(rows: list[Row], command: str, wall_s: float, workers: int, n_games
         "markers whose discs overlap dropped, a Kalman filter and a boundary layer. The table measures its RAW "
         "estimate, before the filter (the filter's prediction only sets the range of the overlap test).",
         "* *ours: pattern pose fit* (`visual-CAMERA:pattern`): the pose fitted to whichever markers are seen, "
-        "given the pattern, in place of the trifocal tensor (no auxiliary views needed); filter as the default.",
+        "given the pattern, in place of the trifocal tensor (no auxiliary views needed), with candidates per colour "
+        "and a consensus over identities on images (distractor rejection, docs/realistic.md); filter as the "
+        "default.",
+        "* *ours: robust* (`visual-CAMERA:robust`, `ROBUST_PIPELINE`): the same fit, its tracking prior carried by "
+        "the slip-corrected odometry, the filter with the odometry's drift and the fit's own covariance, each frame "
+        "fused at its capture time (docs/filter.md).",
         "",
         "**Columns.** *median %* and *p95 %*: median and 95th percentile of the relative range error "
         "|r_est - r_true| / r_true (in % of the true range) of the per-frame RAW estimate (`raw` in the episode "

@@ -14,7 +14,7 @@ from pursuit_env.experiments.arguments import (
     positive_int,
     prepare_output,
 )
-from pursuit_env.experiments.training.config import ALGOS, VEC_ENV_KINDS, TrainConfig
+from pursuit_env.experiments.training.config import ALGOS, SYMMETRIES, VEC_ENV_KINDS, TrainConfig
 from pursuit_env.experiments.training.evaluation import _signed
 from pursuit_env.experiments.training.trainer import TrainResult
 from pursuit_env.params import GameParams
@@ -109,6 +109,17 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--l", type=positive_float, default=d.l, help="capture distance l (m)")
 
 
+def add_symmetry_argument(p: argparse.ArgumentParser) -> None:
+    """--symmetry: the pursuer's mirror fold (`policies.symmetry`; train-pursuer only)."""
+    p.add_argument(
+        "--symmetry",
+        choices=SYMMETRIES,
+        default="none",
+        help="fold the observed state by the law's mirror symmetries and unfold the wheel speeds: 'front-back' "
+        "(y -> |y|, wheels negated for y < 0) or 'mirror' (also x -> |x|, wheels swapped for x < 0); default none",
+    )
+
+
 def check_output(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Refuse an --out that is a file, cannot be made, or holds an earlier run (without --overwrite)."""
     prepare_output(parser, args.out, args.overwrite, TRAINING_OUTPUTS)
@@ -145,6 +156,7 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         evader_body=getattr(args, "evader_body", "velocity"),
         curriculum=getattr(args, "curriculum", None),
         net_arch=tuple(getattr(args, "net_arch", (64, 64))),
+        symmetry=getattr(args, "symmetry", "none"),
     )
 
 
@@ -163,4 +175,11 @@ def print_result(result: TrainResult) -> None:
     )
 
 
-__all__ = ["TRAINING_OUTPUTS", "add_common_arguments", "check_output", "config_from_args", "print_result"]
+__all__ = [
+    "TRAINING_OUTPUTS",
+    "add_common_arguments",
+    "add_symmetry_argument",
+    "check_output",
+    "config_from_args",
+    "print_result",
+]

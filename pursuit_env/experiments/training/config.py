@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from policies.symmetry import SYMMETRIES, check_symmetry
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game.engine import check_evader_body
@@ -28,6 +29,8 @@ class TrainConfig:
     area); K > 0 draws K starts from that annulus once (from ``seed``) and samples episodes among them.
     ``curriculum`` = (r0, r1, steps) instead grows the annulus's outer radius linearly from r0 to r1 over the
     first ``steps`` training steps (`starts.Curriculum`); r1 <= start_radius_max.
+    ``symmetry`` ("none", "front-back", "mirror"; `policies.symmetry`, pursuers only) folds the observation the
+    network sees to y >= 0 (and x >= 0) and unfolds its wheel speeds, the mirror symmetries of the optimal law.
     Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt``.
     """
 
@@ -61,6 +64,7 @@ class TrainConfig:
     sensing: str = "ideal"  # the world's sensing preset (pursuit_env.sensing); "ideal" adds the 0.5 px reference noise
     evader_body: str = "velocity"  # "controlled": the evader turns its own body (a third action, Evader-v1)
     curriculum: tuple[float, float, int] | None = None  # (r0, r1, steps): the start radii's schedule (starts.py)
+    symmetry: str = "none"  # the pursuer's mirror fold of (x, y) and unfold of (u1, u2) (policies.symmetry)
 
     def __post_init__(self) -> None:
         if self.role not in ("evader", "pursuer"):
@@ -98,6 +102,11 @@ class TrainConfig:
         if not self.net_arch or any(isinstance(w, bool) or int(w) != w or w < 1 for w in self.net_arch):
             raise ValueError(f"net_arch must be one or more positive layer widths, got {self.net_arch!r}")
         self._check_curriculum()
+        check_symmetry(self.symmetry)
+        if self.symmetry != "none" and self.role != "pursuer":
+            raise ValueError(
+                f"symmetry {self.symmetry!r} is the pursuer's (the law's mirror images); an evader trains with 'none'"
+            )
 
     def _check_curriculum(self) -> None:
         if self.curriculum is None:
@@ -128,4 +137,4 @@ class TrainConfig:
         return Path(self.out) / "model"
 
 
-__all__ = ["ALGOS", "VEC_ENV_KINDS", "TrainConfig"]
+__all__ = ["ALGOS", "SYMMETRIES", "VEC_ENV_KINDS", "TrainConfig"]

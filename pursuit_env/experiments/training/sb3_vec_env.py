@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from policies.symmetry import check_symmetry, fold_state, unfold_wheels
 from pursuit_env.envs.vector import EvaderVectorEnv, PursuerVectorEnv
 from pursuit_env.experiments.training.starts import Curriculum
 
@@ -43,38 +44,59 @@ def _sb3_vec_env_base() -> type:
 
 class NativeVecEnv(_sb3_vec_env_base()):
     """SB3 `VecEnv` over the native numpy vector env, converting Gymnasium's NEXT_STEP autoreset into SB3's
-    same-step one (the terminal observation goes to ``infos[i]["terminal_observation"]``)."""
+    same-step one (the terminal observation goes to ``infos[i]["terminal_observation"]``).
 
-    def __init__(self, env: _EvaderVec | _PursuerVec) -> None:
+    ``symmetry`` (a pursuer's, `policies.symmetry`): the agent sees the folded reduced states (also the terminal
+    ones) and its wheel speeds are unfolded with the signs of the states it saw, before the env steps."""
+
+    def __init__(self, env: _EvaderVec | _PursuerVec, symmetry: str = "none") -> None:
+        check_symmetry(symmetry)
+        if symmetry != "none" and not isinstance(env, PursuerVectorEnv):
+            raise ValueError(f"symmetry {symmetry!r} folds a pursuer's reduced state; this env is {type(env).__name__}")
         self.env = env
+        self.symmetry = symmetry
         super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
         self._actions: np.ndarray | None = None
+        self._signs: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _fold(self, obs: np.ndarray) -> np.ndarray:
+        """The observations the agent sees (the folded ones), keeping the signs for the actions' unfold."""
+        if self.symmetry == "none":
+            return obs
+        folded, sx, sy = fold_state(obs, self.symmetry)
+        self._signs = (sx, sy)
+        return folded
 
     def reset(self) -> np.ndarray:
         seed = self._seeds[0]
         obs, _ = self.env.reset(seed=seed)
         self._reset_seeds()
         self._reset_options()
-        return obs
+        return self._fold(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=float)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
         low, high = self.action_space.low, self.action_space.high
-        obs, reward, term, trunc, info = self.env.step(np.clip(self._actions, low, high))
+        actions = np.clip(self._actions, low, high)
+        if self.symmetry != "none":
+            if self._signs is None:
+                raise RuntimeError("NativeVecEnv: step before reset")
+            actions = unfold_wheels(actions, *self._signs)
+        obs, reward, term, trunc, info = self.env.step(actions)
         self.env.timesteps += self.num_envs
         done = term | trunc
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if np.any(done):
             idx = np.flatnonzero(done)
-            terminal = obs[idx].copy()
+            terminal = obs[idx].copy() if self.symmetry == "none" else fold_state(obs[idx], self.symmetry)[0]
             obs = self.env.reset_games(idx)
             for j, i in enumerate(idx):
                 infos[i]["terminal_observation"] = terminal[j]
                 infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
                 infos[i]["captured"] = bool(term[i])
-        return obs, reward.astype(np.float32), done, infos
+        return self._fold(obs), reward.astype(np.float32), done, infos
 
     def close(self) -> None:
         self.env.close()

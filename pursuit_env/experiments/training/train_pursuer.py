@@ -19,6 +19,7 @@ from policies.registry import SCRIPTED_EVADERS
 from pursuit_env.experiments.arguments import command_parser
 from pursuit_env.experiments.training.command_line import (
     add_common_arguments,
+    add_symmetry_argument,
     check_output,
     config_from_args,
     print_result,
@@ -31,6 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = command_parser("pursuit-env train-pursuer", __doc__)
     parser.add_argument("--evader", default="random", help=f"fixed evader: {', '.join(SCRIPTED_EVADERS)} or model:PATH")
     add_common_arguments(parser, "runs/pursuer")
+    add_symmetry_argument(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         build_evader(args.evader, trust_model=args.trust_model)  # fail before any work on a bad evader

@@ -44,6 +44,15 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
 
     opponent_key = "pursuer" if cfg.role == "evader" else "evader"
     pool = cfg.start_pool
+    start: dict[str, Any] = {
+        "kind": "pool" if pool else "curriculum" if cfg.curriculum is not None else "annulus",
+        "r_min": sp.START_RADIUS_FACTOR * cfg.params.l,
+        "r_max": cfg.start_radius_max,
+        "pool_size": pool,
+    }
+    if cfg.curriculum is not None:
+        r0, r1, steps = cfg.curriculum
+        start["curriculum"] = {"r0": float(r0), "r1": float(r1), "steps": int(steps)}
     return {
         "role": cfg.role,
         "algo": cfg.algo,
@@ -51,12 +60,7 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         "params": params_to_dict(cfg.params),
         "dt": cfg.dt,
         "max_time": cfg.max_time,
-        "start_distribution": {
-            "kind": "pool" if pool else "annulus",
-            "r_min": sp.START_RADIUS_FACTOR * cfg.params.l,
-            "r_max": cfg.start_radius_max,
-            "pool_size": pool,
-        },
+        "start_distribution": start,
         "reward": {
             "shaping": cfg.shaping,
             "description": "training reward: time survived per step (evader) / minus it (pursuer) plus "
@@ -64,6 +68,7 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         },
         "observation": observation_layout(cfg.role, cfg.evader_body == "controlled"),
         "action": action_description(cfg),
+        "symmetry": cfg.symmetry,
         "evader_body": cfg.evader_body,
         "sensing": cfg.sensing,
         "seed": cfg.seed,

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from policies.registry import BATCH_EVADERS, BATCH_PURSUERS, make_batch_evader, make_batch_pursuer
+from policies.symmetry import check_symmetry, fold_state, unfold_wheels
 from pursuit_env.envs.single_agent import EvaderEnv, PursuerEnv
 from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
@@ -41,6 +42,36 @@ def vec_env_kind(cfg: TrainConfig) -> str:
     return "subproc" if cfg.n_envs > 1 and (os.cpu_count() or 1) > 1 else "dummy"
 
 
+class MirrorFold(gym.Wrapper):
+    """A state pursuer's env under a `policies.symmetry` fold: the agent sees the folded reduced state and its
+    wheel speeds are unfolded with the signs of the state it saw (the native env's `NativeVecEnv` does the same)."""
+
+    def __init__(self, env: gym.Env, symmetry: str) -> None:
+        super().__init__(env)
+        self.symmetry = check_symmetry(symmetry)
+        if env.observation_space.shape != (2,):
+            raise ValueError(
+                f"symmetry {symmetry!r} folds the pursuer's reduced state (2,), not the observations "
+                f"{env.observation_space}"
+            )
+        self._signs = (np.ones(()), np.ones(()))
+
+    def _fold(self, obs: np.ndarray) -> np.ndarray:
+        folded, sx, sy = fold_state(np.asarray(obs, dtype=np.float32), self.symmetry)
+        self._signs = (sx, sy)
+        return folded
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        return self._fold(obs), info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
+        low, high = self.action_space.low, self.action_space.high
+        u = unfold_wheels(np.clip(np.asarray(action, dtype=float), low, high), *self._signs)
+        obs, reward, term, trunc, info = self.env.step(u.astype(self.action_space.dtype))
+        return self._fold(obs), reward, term, trunc, info
+
+
 def make_single_env(
     cfg: TrainConfig, pool: np.ndarray | None, seed: int, plan_cache: dict[tuple, np.ndarray] | None
 ) -> gym.Env:
@@ -66,7 +97,8 @@ def make_single_env(
         env = PursuerEnv(
             evader=evader, pursuer_obs="state", sensing=cfg.sensing, evader_body=body, **common
         )
-    return StartPool(env, pool, seed) if pool is not None else env
+    env = StartPool(env, pool, seed) if pool is not None else env
+    return MirrorFold(env, cfg.symmetry) if cfg.symmetry != "none" else env
 
 
 def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tuple, np.ndarray] | None) -> Any:
@@ -87,11 +119,11 @@ def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tup
         else:
             native = _PursuerVec(cfg.n_envs, make_batch_evader(cfg.opponent), **common)
         native.start_pool = pool
-        venv: Any = NativeVecEnv(native)
+        venv: Any = NativeVecEnv(native, cfg.symmetry)
     else:
         fns = [partial(make_single_env, cfg, pool, cfg.seed + i, plan_cache) for i in range(cfg.n_envs)]
         venv = SubprocVecEnv(fns, start_method="fork") if kind == "subproc" else DummyVecEnv(fns)
     return VecMonitor(venv)
 
 
-__all__ = ["make_single_env", "make_vec_env", "native_vector_possible", "vec_env_kind"]
+__all__ = ["MirrorFold", "make_single_env", "make_vec_env", "native_vector_possible", "vec_env_kind"]
