@@ -29,8 +29,10 @@ from pursuit_env.cameras import Camera, MarkerPattern
 from pursuit_env.cameras.body import SURFACE_TOLERANCE
 from pursuit_env.game.kinematics import ddr_pose_after_floats
 from pursuit_env.params import GameParams
-from pursuit_env.vision.detection import CandidateTracker, MarkerCandidates, MarkerTracker
-from pursuit_env.vision.pattern_pose import INLIER_GATE, TRACK_ALLOWANCE, _residuals_and_jacobian, marker_bearings
+from pursuit_env.vision.candidates import CandidateTracker, MarkerCandidates
+from pursuit_env.vision.detection import MarkerTracker
+from pursuit_env.vision.pattern_consensus import INLIER_GATE, TRACK_ALLOWANCE
+from pursuit_env.vision.pattern_geometry import _residuals_and_jacobian, marker_bearings
 from pursuit_env.vision.trifocal import TrifocalEstimator
 
 MAX_LATENCY_FRAMES = 10

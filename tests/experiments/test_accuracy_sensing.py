@@ -128,4 +128,4 @@ def test_the_command_writes_its_page(tmp_path) -> None:
 def test_the_whole_grid_runs_on_the_pool(tmp_path) -> None:
     out = tmp_path / "table.md"
     assert cli.main(["study", "accuracy-sensing", "--starts", "1", "--max-time", "0.1", "--out", str(out)]) == 0
-    assert out.read_text().count("| paper | ") == 6
+    assert out.read_text().count("| paper | ") == 2 * len(acc.PIPELINES)  # one detail row per camera and pipeline

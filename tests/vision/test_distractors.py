@@ -1,5 +1,5 @@
 """Distractor rejection (docs/realistic.md, "Distractor rejection"): several candidate blobs per marker colour
-(`detection.detect_candidates`, `CandidateTracker`) and the pattern fit's RANSAC over identities
+(`candidates.detect_candidates`, `CandidateTracker`) and the pattern fit's RANSAC over identities
 (`pattern_pose.robust_pattern_fit`, `minimal_poses`), wired in the visual pursuer's pattern path."""
 
 from __future__ import annotations
@@ -15,13 +15,8 @@ from pursuit_env.cameras.markers import MarkerPattern
 from pursuit_env.cameras.models import OmnidirectionalCamera, PinholeCamera, observe
 from pursuit_env.cameras.render import ImageNoise, render_markers
 from pursuit_env.params import GameParams
-from pursuit_env.vision.detection import (
-    CandidateTracker,
-    MarkerDetector,
-    MarkerTracker,
-    detect_candidates,
-    detect_markers,
-)
+from pursuit_env.vision.candidates import CandidateTracker, detect_candidates
+from pursuit_env.vision.detection import MarkerDetector, MarkerTracker, detect_markers
 from pursuit_env.vision.pattern_pose import (
     INLIER_GATE,
     PatternPoseEstimator,
