@@ -18,6 +18,7 @@ from pursuit_env.vision.detection import (
     MarkerDetector,
     _check_image,
     _weighted_median,
+    check_tracking_options,
 )
 
 DEFAULT_CANDIDATES_PER_MARKER = 6
@@ -183,20 +184,14 @@ class CandidateTracker:
         max_coast: int = 5,
         redetect_interval: int = 100,
     ) -> None:
-        if not (math.isfinite(search_radius) and search_radius > 0):
-            raise ValueError(f"search_radius must be positive, got {search_radius!r}")
         if not (math.isfinite(margin) and margin >= 0):
             raise ValueError(f"margin must be a non-negative number, got {margin!r}")
-        if int(max_coast) != max_coast or max_coast < 0:
-            raise ValueError(f"max_coast must be a non-negative integer, got {max_coast!r}")
-        if int(redetect_interval) != redetect_interval or redetect_interval < 1:
-            raise ValueError(f"redetect_interval must be a positive integer, got {redetect_interval!r}")
         self.detector = detector if detector is not None else _DEFAULT_DETECTOR
         self.per_marker = _check_per_marker(per_marker)
-        self.search_radius = float(search_radius)
+        self.search_radius, self.max_coast, self.redetect_interval = check_tracking_options(
+            search_radius, max_coast, redetect_interval
+        )
         self.margin = float(margin)
-        self.max_coast = int(max_coast)
-        self.redetect_interval = int(redetect_interval)
         self.reset()
 
     def reset(self) -> None:

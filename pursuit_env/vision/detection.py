@@ -246,6 +246,17 @@ def detect_markers(
 _DEFAULT_DETECTOR = MarkerDetector()
 
 
+def check_tracking_options(search_radius: float, max_coast: int, redetect_interval: int) -> tuple[float, int, int]:
+    """A tracker's window radius (px, > 0), coasting frames (>= 0) and re-detection interval (>= 1), checked."""
+    if not (math.isfinite(search_radius) and search_radius > 0):
+        raise ValueError(f"search_radius must be positive, got {search_radius!r}")
+    if int(max_coast) != max_coast or max_coast < 0:
+        raise ValueError(f"max_coast must be a non-negative integer, got {max_coast!r}")
+    if int(redetect_interval) != redetect_interval or redetect_interval < 1:
+        raise ValueError(f"redetect_interval must be a positive integer, got {redetect_interval!r}")
+    return float(search_radius), int(max_coast), int(redetect_interval)
+
+
 class MarkerTracker:
     """Tracks the markers from frame to frame (Algorithm 1, step 9 "track").
 
@@ -263,16 +274,10 @@ class MarkerTracker:
         max_coast: int = 5,
         redetect_interval: int = 10,
     ) -> None:
-        if not (math.isfinite(search_radius) and search_radius > 0):
-            raise ValueError(f"search_radius must be positive, got {search_radius!r}")
-        if int(max_coast) != max_coast or max_coast < 0:
-            raise ValueError(f"max_coast must be a non-negative integer, got {max_coast!r}")
-        if int(redetect_interval) != redetect_interval or redetect_interval < 1:
-            raise ValueError(f"redetect_interval must be a positive integer, got {redetect_interval!r}")
         self.detector = detector if detector is not None else _DEFAULT_DETECTOR
-        self.search_radius = float(search_radius)
-        self.max_coast = int(max_coast)
-        self.redetect_interval = int(redetect_interval)
+        self.search_radius, self.max_coast, self.redetect_interval = check_tracking_options(
+            search_radius, max_coast, redetect_interval
+        )
         self.reset()
 
     def reset(self) -> None:
