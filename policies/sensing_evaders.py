@@ -175,6 +175,14 @@ class BodyControl(PolicyBase):
         turns = (math.atan2(dy, dx) + offsets - heading + math.pi) % (2.0 * math.pi) - math.pi
         return heading + float(turns[np.argmin(np.abs(turns))])
 
+    def hiding_or_facing(self, velocity: np.ndarray, observation: dict[str, Any], hide: bool) -> np.ndarray:
+        """The action: ``velocity``, with the body turning to hide the markers (``hide``) or to face the pursuer,
+        where the body is controlled (the heading search runs only then)."""
+        if not self.body_controlled(observation):
+            return velocity
+        target = self.hiding_heading(observation) if hide else self.facing_heading(observation)
+        return self.with_body(velocity, target, observation)
+
     def with_body(self, velocity: np.ndarray, target: float, observation: dict[str, Any]) -> np.ndarray:
         """The action: ``velocity``, plus the body rate turning towards ``target`` (rad, world) as fast as
         `MAX_BODY_RATE` allows where the body is controlled."""
@@ -205,10 +213,7 @@ class BodyTurnEvader(BodyControl):
         self._optimal.reset(params, rng, dt)
 
     def act(self, observation: dict[str, Any]) -> np.ndarray:
-        velocity = self._optimal.act(observation)
-        if not self.body_controlled(observation):
-            return velocity
-        return self.with_body(velocity, self.hiding_heading(observation), observation)
+        return self.hiding_or_facing(self._optimal.act(observation), observation, hide=True)
 
 
 class FovEdgeEvader(BodyControl):
@@ -269,10 +274,7 @@ class FovEdgeEvader(BodyControl):
 
     def act(self, observation: dict[str, Any]) -> np.ndarray:
         velocity = self.velocity(observation)
-        if not self.body_controlled(observation):
-            return velocity
-        target = self.hiding_heading(observation) if self.hide else self.facing_heading(observation)
-        return self.with_body(velocity, target, observation)
+        return self.hiding_or_facing(velocity, observation, self.hide)
 
     def __repr__(self) -> str:
         return f"FovEdgeEvader(half_fov={self.half_fov:g}, band={self.band:g}, hide={self.hide})"
@@ -307,10 +309,7 @@ class LongRangeEvader(BodyControl):
     def act(self, observation: dict[str, Any]) -> np.ndarray:
         q = np.asarray(observation["reduced_state"], dtype=float)
         velocity = self.params.v_evader * q / math.hypot(q[0], q[1])
-        if not self.body_controlled(observation):
-            return velocity
-        target = self.hiding_heading(observation) if self.hide else self.facing_heading(observation)
-        return self.with_body(velocity, target, observation)
+        return self.hiding_or_facing(velocity, observation, self.hide)
 
     def __repr__(self) -> str:
         return f"LongRangeEvader(hide={self.hide})"
@@ -377,9 +376,8 @@ class SwitchHiderEvader(BodyControl):
     def act(self, observation: dict[str, Any]) -> np.ndarray:
         velocity = self._optimal.act(observation)
         if not self.body_controlled(observation):
-            return velocity
-        target = self.hiding_heading(observation) if self.hiding(observation) else self.facing_heading(observation)
-        return self.with_body(velocity, target, observation)
+            return velocity  # without a controlled body, skip the switching-surface test
+        return self.hiding_or_facing(velocity, observation, self.hiding(observation))
 
     def __repr__(self) -> str:
         return f"SwitchHiderEvader(margin={self.margin:g})"
