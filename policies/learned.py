@@ -10,7 +10,7 @@ formats and their checks are in `policies.model_io` (docs/models.md).
 
 A `LearnedEvader` sees exactly what it saw in training: `spaces.evader_observation_vector` of the simulator's
 evader dict (the env builds its observations with the same arithmetic). A `LearnedPursuer` sees the reduced
-state (x, y) (Eq. 1), the "state" observation of `PursuerEnv`.
+state (x, y) (Eq. 1), the "state" observation of `PursuerEnv`, or its "bearings" observation.
 """
 
 from __future__ import annotations
@@ -45,8 +45,9 @@ from policies.model_io import (
     save_metadata,
     validate_metadata,
 )
-from policies.model_io.metadata import model_symmetry
+from policies.model_io.metadata import model_pursuer_obs, model_strip, model_symmetry
 from policies.symmetry import fold_state, unfold_wheels
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game.engine import validate_wheel_speeds
 from pursuit_env.params import GameParams
@@ -138,15 +139,33 @@ class LearnedEvader(_Learned):
 
 
 class LearnedPursuer(_Learned):
-    """A pursuer driven by an SB3 model trained on `PursuitEvasion/Pursuer-v0` (scripts/train_pursuer.py).
+    """A pursuer driven by an SB3 model trained on `PursuitEvasion/Pursuer-v0` (scripts/train_pursuer.py) or on
+    `PursuitEvasion/PursuerBearings-v0`.
 
-    It observes the reduced state (x, y) (Eq. 1) and returns wheel speeds (u1, u2) clipped to [-Vp, Vp]. A model
-    trained with a mirror fold (its metadata's ``symmetry``, `policies.symmetry`) is fed the folded state and its
-    wheel speeds are unfolded, as in training.
+    A state model observes the reduced state (x, y) (Eq. 1); a bearings model (metadata ``pursuer_obs`` =
+    "bearings") observes its markers' bearings through its metadata's ``camera`` (`spaces.bearings_space`; no state
+    estimate), and `simulate` renders that camera for it; a strip model ("strip") observes the one-row image of its
+    metadata's ``strip`` camera (`cameras.strip`), which `simulate` renders for it. Each returns wheel speeds (u1,
+    u2) clipped to [-Vp, Vp]. A model trained with a mirror fold (its metadata's ``symmetry``, `policies.symmetry`)
+    is fed the folded state and its wheel speeds are unfolded, as in training.
     """
 
     role = "pursuer"
-    observation_kind = "state"
+
+    @property
+    def observation_kind(self) -> str:
+        """What `simulate` hands ``act``: "state" or "bearings" (the model's metadata ``pursuer_obs``)."""
+        return model_pursuer_obs(self.metadata)
+
+    @property
+    def camera(self) -> str | None:
+        """The camera preset a bearings model was trained with (None for a state model: no camera)."""
+        return self.metadata.get("camera") if self.observation_kind == "bearings" else None
+
+    @property
+    def strip(self) -> StripCamera | None:
+        """The one-row camera a strip model was trained with (None for the other models)."""
+        return model_strip(self.metadata) if self.observation_kind == "strip" else None
 
     @property
     def symmetry(self) -> str:
@@ -154,13 +173,20 @@ class LearnedPursuer(_Learned):
         return model_symmetry(self.metadata)
 
     def act(self, observation: np.ndarray) -> np.ndarray:
-        q = np.asarray(observation, dtype=np.float32)
-        if q.shape != (2,):
-            raise ValueError(f"LearnedPursuer: the observation is the reduced state (2,), got shape {q.shape}")
+        obs = np.asarray(observation, dtype=np.float32)
+        kind = self.observation_kind
+        if kind != "state":
+            n = len(self.metadata["observation"]["fields"])
+            if obs.shape != (n,):
+                what = "markers' bearings" if kind == "bearings" else "strip image"
+                raise ValueError(f"LearnedPursuer: the observation is the {what} ({n},), got {obs.shape}")
+            return validate_wheel_speeds(self.predict(obs), self.params, "LearnedPursuer")
+        if obs.shape != (2,):
+            raise ValueError(f"LearnedPursuer: the observation is the reduced state (2,), got shape {obs.shape}")
         symmetry = self.symmetry
         if symmetry == "none":
-            return validate_wheel_speeds(self.predict(q), self.params, "LearnedPursuer")
-        folded, sx, sy = fold_state(q, symmetry)
+            return validate_wheel_speeds(self.predict(obs), self.params, "LearnedPursuer")
+        folded, sx, sy = fold_state(obs, symmetry)
         u = unfold_wheels(self.predict(folded), sx, sy)
         return validate_wheel_speeds(u, self.params, "LearnedPursuer")
 

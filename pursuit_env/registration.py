@@ -43,6 +43,7 @@ GYMNASIUM_IDS = {
     ),
     f"{NAMESPACE}/PursuerBearings-v0": dict(
         entry_point=f"{_HERE}:make_pursuer_env",
+        vector_entry_point=f"{_HERE}:make_pursuer_vector_env",
         kwargs={"pursuer_obs": "bearings"},
     ),
     f"{NAMESPACE}/Evader-v1": dict(
@@ -51,7 +52,9 @@ GYMNASIUM_IDS = {
     ),
 }
 """Gymnasium ids: v0, the evader vs FeedbackPursuer, the pursuer (state / image / bearings obs) vs RandomEvader;
-v1, the evader (with its body's turn rate) vs the visual pursuer in the realistic world."""
+v1, the evader (with its body's turn rate) vs the visual pursuer in the realistic world. The vector entry point
+of PursuerBearings-v0 computes the bearings from exact projections (`envs.bearings`), the single env from its
+rendered and detected frames."""
 
 
 def _named(policy: Any, make: Any) -> Any:

@@ -25,14 +25,44 @@ from policies.model_io.constants import (
 )
 from policies.model_io.files import model_files
 from policies.symmetry import SYMMETRIES
+from pursuit_env.cameras.markers import MarkerPattern
+from pursuit_env.cameras.models import CAMERA_PRESETS
+from pursuit_env.cameras.strip import DEFAULT_STRIP_WIDTH, StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game.engine import EVADER_BODY_MODES
 from pursuit_env.params import GameParams
 
+PURSUER_OBS = ("state", "bearings", "strip")
+"""What a learned pursuer may observe: the reduced state (Eq. 1), its markers' bearings, or the one-row strip
+image (`cameras.strip`; the last two with no state estimate)."""
 
-def observation_layout(role: str, controlled_body: bool = False) -> dict[str, Any]:
+
+def bearings_fields(n_markers: int) -> list[str]:
+    """Names of `spaces.bearings_space`'s entries: per marker i, sin_t{i}, cos_t{i}, detected{i}."""
+    return [f"{name}{i}" for i in range(n_markers) for name in ("sin_t", "cos_t", "detected")]
+
+
+def strip_fields(width: int) -> list[str]:
+    """Names of `spaces.strip_space`'s entries: per pixel c, b{c}, g{c}, r{c}."""
+    return [f"{ch}{c}" for c in range(width) for ch in ("b", "g", "r")]
+
+
+def observation_layout(
+    role: str, controlled_body: bool = False, pursuer_obs: str = "state", strip_width: int = DEFAULT_STRIP_WIDTH
+) -> dict[str, Any]:
     """The observation layout a model of ``role`` is trained on, as stored in its metadata; an evader that turns
-    its own body (``evader_body="controlled"``) also observes `spaces.EVADER_BODY_OBS_FIELDS`."""
+    its own body (``evader_body="controlled"``) also observes `spaces.EVADER_BODY_OBS_FIELDS`; a pursuer with
+    ``pursuer_obs="bearings"`` observes the default `MarkerPattern`'s markers' bearings (`spaces.bearings_space`),
+    with "strip" the one-row image of ``strip_width`` pixels (`spaces.strip_space`)."""
+    if pursuer_obs not in PURSUER_OBS:
+        raise ValueError(f"pursuer_obs must be one of {PURSUER_OBS}, got {pursuer_obs!r}")
+    if pursuer_obs != "state" and role != "pursuer":
+        raise ValueError(f"pursuer_obs {pursuer_obs!r} is a pursuer's observation, not the {role!r}'s")
+    if pursuer_obs == "bearings":
+        fields = bearings_fields(MarkerPattern().n_markers)
+        return {"version": OBS_LAYOUT_VERSION, "kind": "pursuer-bearings", "fields": fields}
+    if pursuer_obs == "strip":
+        return {"version": OBS_LAYOUT_VERSION, "kind": "pursuer-strip", "fields": strip_fields(strip_width)}
     if role == "evader":
         if controlled_body:
             fields = [*sp.EVADER_OBS_FIELDS, *sp.EVADER_BODY_OBS_FIELDS]
@@ -154,7 +184,53 @@ def validate_metadata(meta: Any, where: str = "metadata") -> dict[str, Any]:
         raise ValueError(f"{where}: 'symmetry' must be one of {SYMMETRIES}, got {_short(symmetry)}")
     if symmetry != "none" and role != "pursuer":
         raise ValueError(f"{where}: 'symmetry' {symmetry!r} folds a pursuer's reduced state, but the role is {role!r}")
+    _check_pursuer_obs(meta, where, role, symmetry)
     return {**meta, "algo": algo.lower()}
+
+
+def _check_pursuer_obs(meta: dict[str, Any], where: str, role: str, symmetry: str) -> None:
+    pursuer_obs = meta.get("pursuer_obs", "state")  # older models observe the state
+    if not isinstance(pursuer_obs, str) or pursuer_obs not in PURSUER_OBS:
+        raise ValueError(f"{where}: 'pursuer_obs' must be one of {PURSUER_OBS}, got {_short(pursuer_obs)}")
+    if pursuer_obs == "state":
+        return
+    if role != "pursuer":
+        raise ValueError(f"{where}: 'pursuer_obs' {pursuer_obs!r} is a pursuer's observation, but the role is {role!r}")
+    if symmetry != "none":
+        raise ValueError(f"{where}: 'symmetry' {symmetry!r} folds the reduced state; a {pursuer_obs} pursuer has none")
+    if pursuer_obs == "strip":
+        model_strip(meta, where)
+        return
+    camera = meta.get("camera")
+    if not isinstance(camera, str) or camera not in CAMERA_PRESETS:
+        raise ValueError(f"{where}: a bearings pursuer needs 'camera', one of {CAMERA_PRESETS}, got {_short(camera)}")
+
+
+def model_strip(meta: dict[str, Any], where: str = "metadata") -> StripCamera:
+    """The `StripCamera` a strip pursuer was trained with (its metadata's ``strip``: width and noise)."""
+    spec = meta.get("strip")
+    if not isinstance(spec, dict) or set(spec) != set(STRIP_KEYS):
+        raise ValueError(f"{where}: a strip pursuer needs 'strip' with the keys {list(STRIP_KEYS)}, got {_short(spec)}")
+    try:
+        return StripCamera(**spec)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{where}: 'strip': {err}") from None
+
+
+STRIP_KEYS = ("width", "min_radius", "position_noise", "intensity_noise")
+"""The `StripCamera` fields a strip pursuer's metadata records."""
+
+
+def _layout_of(meta: dict[str, Any], role: str) -> dict[str, Any]:
+    """The layout this code builds for a model of ``meta`` (its body mode, its pursuer observation)."""
+    kind = model_pursuer_obs(meta)
+    width = model_strip(meta).width if kind == "strip" and role == "pursuer" else DEFAULT_STRIP_WIDTH
+    return observation_layout(role, controls_body(meta), kind if role == "pursuer" else "state", width)
+
+
+def model_pursuer_obs(meta: dict[str, Any]) -> str:
+    """What a pursuer model observes ("state", or "bearings" with its metadata's ``camera``)."""
+    return meta.get("pursuer_obs", "state")
 
 
 def model_symmetry(meta: dict[str, Any]) -> str:
@@ -167,7 +243,7 @@ def check_observation_layout(meta: dict[str, Any], role: str) -> None:
     builds for it."""
     if meta.get("role") != role:
         raise ValueError(f"the model was trained as the {_short(meta.get('role'))}, not as the {role!r}")
-    want, got = observation_layout(role, controls_body(meta)), meta.get("observation")
+    want, got = _layout_of(meta, role), meta.get("observation")
     if not isinstance(got, dict):
         raise ValueError(f"the model's metadata 'observation' must be an object, got {_type(got)}")
     fields = got.get("fields")
@@ -207,8 +283,12 @@ def expected_spaces(meta: dict[str, Any]) -> tuple[Any, Any]:
     if r_max is not None:
         if role == "evader":
             obs_space = sp.evader_observation_space(params, max_time, float(r_max), controls_body(meta))
-        else:
+        elif model_pursuer_obs(meta) == "state":
             obs_space = sp.pursuer_state_space(params, max_time, float(r_max))
+    if model_pursuer_obs(meta) == "bearings":
+        obs_space = sp.bearings_space(MarkerPattern().n_markers)
+    elif model_pursuer_obs(meta) == "strip":
+        obs_space = sp.strip_space(model_strip(meta))
     action_space = sp.evader_action_space(controls_body(meta)) if role == "evader" else sp.pursuer_action_space(params)
     return obs_space, action_space
 
@@ -219,7 +299,7 @@ def check_spaces(observation_space: Any, action_space: Any, meta: dict[str, Any]
     from gymnasium import spaces
 
     role = meta["role"]
-    layout = observation_layout(role, controls_body(meta))["fields"]
+    layout = _layout_of(meta, role)["fields"]
     n_fields = len(layout)
     want_obs, want_act = expected_spaces(meta)
     for name, space in (("observation", observation_space), ("action", action_space)):

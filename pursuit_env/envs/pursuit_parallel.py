@@ -13,6 +13,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
 from pursuit_env.envs.world import EpisodeEndedError, PursuitWorld
@@ -54,6 +55,8 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
       - `"bearings"`: per marker (sin t, cos t, detected), `Box(-1, 1, (27,), float32)`, t being the
         camera bearing of the marker's centroid detected in the image (a `MarkerTracker`, Sec. 4), zeros
         for markers not detected; `spaces.bearings_from_observation` turns it back into angles.
+      - `"strip"`: the one-row panoramic image of `strip` (`cameras.StripCamera`: the paper's 1D projection
+        rendered into 3 W floats in [0, 1], BGR pixel by pixel; only the markers, no scene).
     * `evader_0`: `Box((9,), float32)` with fields `spaces.EVADER_OBS_FIELDS`: x, y, r, sin(phi), cos(phi)
       (Eqs. 1, 4), the pursuer's last nu/Vp and omega/(Vp/b) (Eq. 3), 1.0 if the state is in R_R
       (Theorem 1) else 0.0, and the elapsed time / max_time. `spaces.evader_observation_vector` computes it
@@ -86,11 +89,11 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
     infer an info spec from the first reset, such as TorchRL's `PettingZooWrapper`, keep it across episodes.
 
     ## Arguments
-    `pursuer_obs` ("image" | "state" | "bearings"), `camera` ("conventional" (65 deg half-FOV > S) |
-    "conventional-narrow" (40 deg < S) | "omnidirectional" | a camera instance), `evader_body` ("velocity"
-    | "fixed" | "facing" | "controlled": how the marker pattern turns), `sensing` ("ideal" (default) |
-    "paper" | "realistic" | a `pursuit_env.sensing.Sensing`: the world's camera, frame stream and odometry),
-    `noise` (`ImageNoise`: pixel noise, blur and dropped markers, drawn from the env's RNG; overrides the
+    `pursuer_obs` ("image" | "state" | "bearings" | "strip"), `strip` (its `StripCamera`), `camera` ("conventional"
+    (65 deg half-FOV > S) | "conventional-narrow" (40 deg < S) | "omnidirectional" | a camera instance),
+    `evader_body` ("velocity" | "fixed" | "facing" | "controlled": how the marker pattern turns), `sensing` ("ideal"
+    (default) | "paper" | "realistic" | a `pursuit_env.sensing.Sensing`: the world's camera, frame stream and
+    odometry), `noise` (`ImageNoise`: pixel noise, blur and dropped markers, drawn from the env's RNG; overrides the
     sensing's), `pattern` (`MarkerPattern`), `params` (`GameParams`), `dt`,
     `max_time`, `start`, `start_radius_max` (5 m), `max_cycles`, `shaping`, `render_mode` (None |
     "rgb_array" | "human"), `render_partition` (draw the partition in the pursuer's frame).
@@ -129,6 +132,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
         shaping: float | str = 0.0,
         render_partition: bool = True,
         sensing: str | Sensing = "ideal",
+        strip: StripCamera | None = None,
     ) -> None:
         check_render_mode(render_mode)
         self.world = PursuitWorld(
@@ -146,6 +150,7 @@ class PursuitEvasionEnv(WorldRendering, ParallelEnv):
             shaping=shaping,
             keep_trails=render_mode is not None,
             sensing=sensing,
+            strip=strip,
         )
         self.render_mode = render_mode
         self.render_partition = bool(render_partition)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls, resolve_evader_body
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
@@ -64,13 +65,15 @@ def simulate(
     camera: str | Camera | None = None,
     pattern: MarkerPattern | None = None,
     evader_body: str | None = None,
+    strip: StripCamera | None = None,
 ) -> Episode:
     """Play one game and return its ``Episode``.
 
     ``start = (x, y)`` is the evader's reduced-space position at t = 0 with the pursuer at the world origin
     facing +y, so world and reduced coordinates agree at t = 0. The evader's body initially faces the pursuer.
     The pursuer receives what its ``observation_kind`` asks for ("state": the reduced state; "image": the
-    camera frame; "bearings"; "visual": a `VisualObservation`), rendered by the world's camera (``camera``,
+    camera frame; "bearings"; "strip": the one-row image of ``strip``, default the pursuer's own ``strip``;
+    "visual": a `VisualObservation`), rendered by the world's camera (``camera``,
     default the pursuer's own ``camera`` model, else the conventional preset) under ``sensing`` (a preset
     name or a `Sensing`; ``noise`` overrides its image noise). A pursuer with ``receive_initialization``
     gets Algorithm 1's initialization views from the world after its reset. ``evader_body`` (how the evader's
@@ -85,7 +88,10 @@ def simulate(
         raise ValueError(f"pursuer.observation_kind must be one of {POLICY_OBS_KINDS}, got {kind!r}")
     if camera is None:
         camera = getattr(pursuer, "camera", None) or "conventional"
+    if strip is None:
+        strip = getattr(pursuer, "strip", None)
     world = PursuitWorld(
+        strip=strip,
         pursuer_obs=kind,
         camera=camera,
         evader_body=evader_body,

@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.rendering import RENDER_MODES, HumanWindow, WorldRendering, check_render_mode
 from pursuit_env.envs.world import POLICY_OBS_KINDS, PursuitWorld, evader_controls, resolve_evader_body
@@ -192,7 +193,8 @@ class PursuerEnv(_SingleAgentEnv):
     ## Observation Space
     By `pursuer_obs`: `"state"` (default; the reduced state (x, y), `Box((2,), float32)`), `"image"` (the
     camera image, `Box(0, 255, (H, W, 3), uint8)`, BGR), `"bearings"` (`Box(-1, 1, (27,), float32)`:
-    sin t, cos t, detected per marker).
+    sin t, cos t, detected per marker), `"strip"` (the one-row panoramic image of `strip`, a
+    `cameras.StripCamera`: `Box(0, 1, (3 W,), float32)`, BGR pixel by pixel; the paper's 1D projection in pixels).
 
     ## Rewards
     -dt per step until capture (on the capturing step minus the exact time until capture), minus the
@@ -204,7 +206,8 @@ class PursuerEnv(_SingleAgentEnv):
 
     ## Arguments
     `evader`, `pursuer_obs`, `camera`, `evader_body`, `noise`, `pattern`, `params`, `dt`, `max_time`,
-    `start`, `start_radius_max`, `shaping`, `render_mode`, `render_partition`. `evader_body` defaults to the
+    `start`, `start_radius_max`, `shaping`, `render_mode`, `render_partition`, `sensing`, `strip` (the
+    `StripCamera` of "strip", default 256 px, noise-free). `evader_body` defaults to the
     evader policy's own mode (`world.resolve_evader_body`: a sensing adversary turns its body itself).
 
     ## Version History
@@ -229,9 +232,11 @@ class PursuerEnv(_SingleAgentEnv):
         render_mode: str | None = None,
         render_partition: bool = True,
         sensing: str | Sensing = "ideal",
+        strip: StripCamera | None = None,
     ) -> None:
         self.evader = opponent_policy(evader, "evader")
         world = PursuitWorld(
+            strip=strip,
             sensing=sensing,
             pursuer_obs=pursuer_obs,
             camera=camera,

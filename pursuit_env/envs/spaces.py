@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.cameras import Camera
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.game import partition
 from pursuit_env.game.engine import MAX_BODY_RATE, real_array
 from pursuit_env.params import GameParams
@@ -28,7 +29,7 @@ def opponent_role(learner: str) -> str:
     return "pursuer" if learner == EVADER else "evader"
 
 
-PURSUER_OBS_KINDS = ("image", "state", "bearings")
+PURSUER_OBS_KINDS = ("image", "state", "bearings", "strip")
 
 EVADER_OBS_FIELDS = (
     "x",
@@ -177,13 +178,19 @@ def image_space(camera: Camera) -> spaces.Box:
     return spaces.Box(0, 255, (camera.height, camera.width, 3), dtype=np.uint8)
 
 
+def strip_space(strip: StripCamera) -> spaces.Box:
+    """Box(0, 1, (3 W,), float32): the one-row panoramic image of `cameras.strip`, BGR pixel by pixel."""
+    return spaces.Box(0.0, 1.0, (3 * strip.width,), dtype=np.float32)
+
+
 def bearings_space(n_markers: int) -> spaces.Box:
     """Box(-1, 1, (3N,), float32): per marker i, entries 3i..3i+2 = (sin t_i, cos t_i, detected); zeros if missing."""
     return spaces.Box(-1.0, 1.0, (3 * n_markers,), dtype=np.float32)
 
 
 def bearings_observation(camera: Camera, pixels: np.ndarray) -> np.ndarray:
-    """Bearings observation (3N,) from detected marker centroids (N, 2), NaN rows for missing markers.
+    """Bearings observation (3N,) from detected marker centroids (N, 2), NaN rows for missing markers; on a
+    batch (..., N, 2) of frames, (..., 3N).
 
     t is the camera bearing (positive to the right, Eq. 23 / Fig. 3) read from the centroid's pixel;
     a missing marker gives (0, 0, 0).
@@ -191,11 +198,11 @@ def bearings_observation(camera: Camera, pixels: np.ndarray) -> np.ndarray:
     t = camera.pixel_to_bearing(pixels)
     found = np.isfinite(t)
     t = np.where(found, t, 0.0)
-    out = np.empty((len(t), 3), dtype=np.float32)
-    out[:, 0] = np.where(found, np.sin(t), 0.0)
-    out[:, 1] = np.where(found, np.cos(t), 0.0)
-    out[:, 2] = found
-    return out.reshape(-1)
+    out = np.empty((*t.shape, 3), dtype=np.float32)
+    out[..., 0] = np.where(found, np.sin(t), 0.0)
+    out[..., 1] = np.where(found, np.cos(t), 0.0)
+    out[..., 2] = found
+    return out.reshape(*t.shape[:-1], -1)
 
 
 def bearings_from_observation(obs: np.ndarray) -> np.ndarray:
@@ -246,6 +253,7 @@ __all__ = [
     "INFO_FIELDS",
     "PURSUER",
     "PURSUER_OBS_KINDS",
+    "strip_space",
     "REGION_NAMES",
     "InfoField",
     "bearings_from_observation",

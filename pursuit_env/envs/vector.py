@@ -1,4 +1,5 @@
-"""Native vectorized envs: N state-observation games stepped at once as numpy arrays (Secs. 2-3).
+"""Native vectorized envs: N games stepped at once as numpy arrays (Secs. 2-3), observing the state (or, for a
+learning pursuer, its markers' exact bearings: `envs.bearings`).
 
 The engine is `pursuit_env.game.engine.BatchGame`, `Game`'s step batched over N games. The fixed opponent is
 a *batched policy* handed in by the caller (`BatchPolicy`: it acts on all N games at once), e.g.
@@ -16,7 +17,11 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from pursuit_env.cameras.markers import MarkerPattern
+from pursuit_env.cameras.models import Camera, make_camera
+from pursuit_env.cameras.strip import StripCamera, render_strip
 from pursuit_env.envs import spaces as sp
+from pursuit_env.envs.bearings import exact_bearings_observation
 from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game import partition
 from pursuit_env.game.engine import BatchGame, parse_start, real_array
@@ -348,11 +353,19 @@ class EvaderVectorEnv(_GameVectorEnv):
 
 
 class PursuerVectorEnv(_GameVectorEnv):
-    """N learning pursuers (state observations) against a fixed batched evader (vector `Pursuer-v0`).
+    """N learning pursuers against a fixed batched evader (vector `Pursuer-v0`, `PursuerBearings-v0`).
 
     ## Spaces
-    `PursuerEnv(pursuer_obs="state")`'s: observations (N, 2) float32 reduced states, actions (N, 2) wheel
-    speeds in [-Vp, Vp] (clipped), rewards (N,) = minus the time elapsed in the step.
+    Observations of `pursuer_obs`:
+      - `"state"` (default): `PursuerEnv(pursuer_obs="state")`'s, (N, 2) float32 reduced states;
+      - `"bearings"`: `PursuerEnv(pursuer_obs="bearings")`'s layout, (N, 3M) float32 (per marker: sin t, cos t,
+        detected), from the exact projections of the M markers of the default `MarkerPattern` through
+        ``camera`` (`envs.bearings`: the "paper" preset's point features, no render and no detector), with
+        ``pixel_noise`` px of Gaussian noise per marker drawn from the env's one Generator. The evader's body
+        follows its velocity (`BatchGame.heading`); no self-occlusion (as the "ideal" world);
+      - `"strip"`: the one-row panoramic image of ``strip`` (`cameras.strip.render_strip`, the same renderer
+        as `PursuerEnv(pursuer_obs="strip")`'s), (N, 3 W) float32.
+    Actions (N, 2) wheel speeds in [-Vp, Vp] (clipped), rewards (N,) = minus the time elapsed in the step.
 
     ## Opponent
     `evader`: a `BatchPolicy` (or a factory) returning reduced-frame velocities (N, 2), clipped to the disc
@@ -371,6 +384,9 @@ class PursuerVectorEnv(_GameVectorEnv):
         evader: Any,
         *,
         pursuer_obs: str = "state",
+        camera: str | Camera = "conventional",
+        pixel_noise: float = 0.0,
+        strip: StripCamera | None = None,
         params: GameParams | None = None,
         dt: float = 0.01,
         max_time: float = 20.0,
@@ -379,8 +395,17 @@ class PursuerVectorEnv(_GameVectorEnv):
         shaping: float | str = 0.0,
         render_mode: str | None = None,
     ) -> None:
-        if pursuer_obs != "state":
-            raise ValueError(f"the native vector env has state observations only, got pursuer_obs={pursuer_obs!r}")
+        if pursuer_obs not in ("state", "bearings", "strip"):
+            raise ValueError(
+                "the native vector env observes the state, the markers' bearings or the one-row strip image, "
+                f"got pursuer_obs={pursuer_obs!r}"
+            )
+        if strip is not None and not isinstance(strip, StripCamera):
+            raise ValueError(f"strip must be a StripCamera or None, got {strip!r}")
+        if isinstance(pixel_noise, bool) or not (
+            isinstance(pixel_noise, (int, float)) and math.isfinite(pixel_noise) and pixel_noise >= 0.0
+        ):
+            raise ValueError(f"pixel_noise must be a non-negative number of pixels, got {pixel_noise!r}")
         super().__init__(
             num_envs,
             evader,
@@ -392,10 +417,18 @@ class PursuerVectorEnv(_GameVectorEnv):
             shaping=shaping,
             render_mode=render_mode,
         )
-        self._set_spaces(
-            sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max),
-            sp.pursuer_action_space(self.params),
-        )
+        self.pursuer_obs = pursuer_obs
+        self.camera = make_camera(camera)
+        self.pattern = MarkerPattern()
+        self.pixel_noise = float(pixel_noise)
+        self.strip = strip if strip is not None else StripCamera()
+        if pursuer_obs == "bearings":
+            observation = sp.bearings_space(self.pattern.n_markers)
+        elif pursuer_obs == "strip":
+            observation = sp.strip_space(self.strip)
+        else:
+            observation = sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max)
+        self._set_spaces(observation, sp.pursuer_action_space(self.params))
 
     def _controls(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         vp, ve = self.params.v_pursuer, self.params.v_evader
@@ -408,4 +441,11 @@ class PursuerVectorEnv(_GameVectorEnv):
         return u, v
 
     def _observations(self) -> np.ndarray:
-        return self.games.q.astype(np.float32)
+        games = self.games
+        if self.pursuer_obs == "state":
+            return games.q.astype(np.float32)
+        if self.pursuer_obs == "strip":
+            return render_strip(self.strip, self.pattern, games.q, games.heading - games.pose[:, 2], self.rng)
+        return exact_bearings_observation(
+            self.camera, self.pattern, games.q, games.heading - games.pose[:, 2], self.pixel_noise, self.rng
+        )

@@ -18,6 +18,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from pursuit_env.cameras import Camera, ImageNoise, MarkerPattern, MarkerSensor, make_camera
+from pursuit_env.cameras.strip import StripCamera, render_strip
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game import partition
@@ -102,6 +103,7 @@ class PursuitWorld(Game):
         shaping: float | str = 0.0,
         keep_trails: bool = False,
         sensing: str | Sensing = "ideal",
+        strip: StripCamera | None = None,
     ) -> None:
         params = params if params is not None else GameParams()
         if not isinstance(params, GameParams):
@@ -128,6 +130,9 @@ class PursuitWorld(Game):
             self.sensing = replace(self.sensing, noise=noise)
         self.noise = self.sensing.noise
         self.camera = world_camera(make_camera(camera), self.sensing)
+        if strip is not None and not isinstance(strip, StripCamera):
+            raise ValueError(f"strip must be a StripCamera or None, got {strip!r}")
+        self.strip = strip if strip is not None else StripCamera()
         self.pattern = pattern if pattern is not None else self.sensing_pattern()
         self.controlled_body = evader_body == "controlled"
         self.start = None if start is None else parse_start(start, self.params)
@@ -162,6 +167,8 @@ class PursuitWorld(Game):
             return sp.image_space(self.camera)
         if self.pursuer_obs == "bearings":
             return sp.bearings_space(self.pattern.n_markers)
+        if self.pursuer_obs == "strip":
+            return sp.strip_space(self.strip)
         return sp.pursuer_state_space(self.params, self.max_time, self.start_radius_max)
 
     def evader_observation_space(self) -> spaces.Box:
@@ -257,12 +264,32 @@ class PursuitWorld(Game):
             self.delivered = delivered
         return delivered
 
+    def capture_strip(self) -> np.ndarray:
+        """The one-row camera's frame (`cameras.strip`) that reaches the pursuer now: this step's, rendered from
+        the geometry with the sensing's self-occlusion, through the sensing's latency and dropped frames (a
+        dropped frame repeats the last one that arrived). The strip has no scene: only the markers."""
+        visible = self.perception.visible(np.array(self.pose), np.array(self.evader), self.heading)
+        frame = render_strip(
+            self.strip,
+            self.pattern,
+            np.array([self.q]),
+            np.array([self.heading - self.pose[2]]),
+            self.s_rng,
+            None if visible is None else visible[None],
+        )[0]
+        delivered = self.stream.push((frame, None, self.t))
+        if delivered is not None:
+            self.delivered = delivered
+        return self.delivered[0].copy()
+
     def pursuer_observation(self) -> Any:
         """The pursuer's observation of kind `pursuer_obs`: a fresh array, or a `VisualObservation` ("visual").
 
         For the image and bearings kinds a dropped frame repeats the last frame that arrived."""
         if self.pursuer_obs == "state":
             return np.array(self.q, dtype=np.float32)
+        if self.pursuer_obs == "strip":
+            return self.capture_strip()
         delivered = self.capture()
         if self.pursuer_obs == "visual":
             image, features, frame_time = delivered if delivered is not None else (None, None, self.t)

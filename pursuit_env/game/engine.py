@@ -331,7 +331,8 @@ class BatchGame:
     Arrays: `pose` (N, 3), `evader` (N, 2), `t`, `k`, `last_u` (N, 2), the reduced states `q` (N, 2), their
     distances `r` and Theorem 1 `region` (N,) int8. The step is `zoh_step_batch`'s arithmetic, written out so
     that what one step computes (the heading's sine and cosine, the distance) serves the next. The evader's
-    body heading is not tracked (no camera in the vector env).
+    body `heading` (N,) is `Game`'s "velocity" mode: it faces the pursuer at the start and then follows the
+    evader's velocity (the exact bearings observation of the vector env reads it).
     """
 
     def __init__(self, num_games: int, params: GameParams, dt: float, max_time: float) -> None:
@@ -347,6 +348,7 @@ class BatchGame:
         self.t = np.zeros(N)
         self.k = np.zeros(N, dtype=np.int64)
         self.last_u = np.zeros((N, 2))
+        self.heading = np.zeros(N)
         self.region = np.zeros(N, dtype=np.int8)
         self._sin = np.ones(N)
         self._cos = np.zeros(N)
@@ -355,6 +357,8 @@ class BatchGame:
         """Start the games ``idx`` from the reduced-space ``starts`` (len(idx), 2), as `Game.reset_state` does."""
         self.pose[idx] = START_POSE
         self.evader[idx] = starts
+        # Game.reset_state: the body faces the pursuer at the origin (numpy's arctan2, as there)
+        self.heading[idx] = np.arctan2(-np.asarray(starts)[:, 1], -np.asarray(starts)[:, 0])
         self._sin[idx] = math.sin(START_POSE[2])
         self._cos[idx] = math.cos(START_POSE[2])
         if len(idx) <= 16:  # the usual autoreset of a few games: the float path is cheaper than numpy's calls
@@ -404,6 +408,8 @@ class BatchGame:
         pose[:, 2] += 2.0 * half
         evader += v_world * step[:, None]
         self.pose, self.evader = pose, evader
+        moving = np.hypot(v_world[:, 0], v_world[:, 1]) > 1e-12  # next_body_heading's "velocity" mode
+        self.heading = np.where(moving, np.arctan2(v_world[:, 1], v_world[:, 0]), self.heading)
         self._sin, self._cos = s, c = np.sin(pose[:, 2]), np.cos(pose[:, 2])
         dx, dy = evader[:, 0] - pose[:, 0], evader[:, 1] - pose[:, 1]
         q = np.empty_like(self.q)

@@ -269,3 +269,66 @@ def test_learned_pursuer_applies_the_fold(symmetry) -> None:
     plain.reset(p, np.random.default_rng(0), 0.05)
     q = np.array([-1.0, -2.0], dtype=np.float32)
     np.testing.assert_allclose(plain.act(q), _FakeModel().predict(q)[0], rtol=1e-6)
+
+
+# --- the bearings pursuer (--pursuer-obs bearings) --------------------------------------------------------------
+
+
+def test_bearings_config_validation_names_the_culprit() -> None:
+    with pytest.raises(ValueError, match="pursuer_obs must be one of"):
+        _cfg(pursuer_obs="pixels")
+    with pytest.raises(ValueError, match="camera must be one of"):
+        _cfg(pursuer_obs="bearings", camera="fisheye")
+    with pytest.raises(ValueError, match="pixel_noise"):
+        _cfg(pursuer_obs="bearings", pixel_noise=-1.0)
+    with pytest.raises(ValueError, match="bearings pursuer trains with 'none'"):
+        _cfg(pursuer_obs="bearings", symmetry="mirror")
+    with pytest.raises(ValueError, match="not an evader's"):
+        TrainConfig(role="evader", opponent="feedback", pursuer_obs="bearings", progress=False)
+
+
+def test_the_native_env_and_the_single_env_give_the_bearings_layout() -> None:
+    from pursuit_env.envs import spaces as sp
+    from pursuit_env.experiments.training.training_envs import make_vec_env
+
+    cfg = _cfg(pursuer_obs="bearings", camera="omnidirectional", pixel_noise=0.5, n_envs=2)
+    assert vec_env_kind(cfg) == "native"
+    venv = make_vec_env(cfg, None, None)
+    assert venv.observation_space == sp.bearings_space(9) and venv.reset().shape == (2, 27)
+    single = make_single_env(cfg, None, 0, None)
+    assert single.observation_space == sp.bearings_space(9)
+    assert single.unwrapped.world.camera.__class__.__name__ == "OmnidirectionalCamera"
+    meta = base_metadata(cfg)
+    assert (meta["pursuer_obs"], meta["camera"], meta["pixel_noise"]) == ("bearings", "omnidirectional", 0.5)
+    assert meta["observation"]["kind"] == "pursuer-bearings" and "pursuer_obs" not in base_metadata(_cfg())
+
+
+def test_a_bearings_pursuer_trains_and_plays_from_disk_as_trained(tmp_path) -> None:
+    """A short run of the recipe's command: the saved model observes the bearings through its camera, and
+    `model:PATH` replays the trainer's final evaluation to the digit (rendered frames, detected markers)."""
+    import json
+
+    from policies import OptimalEvader
+    from policies.registry import make_pursuer
+    from pursuit_env.experiments.training.evaluation import evaluate, summarize
+
+    out = tmp_path / "run"
+    argv = ["--evader", "optimal", "--shaping", "value", "--pursuer-obs", "bearings", "--camera", "omnidirectional"]
+    argv += ["--pixel-noise", "0.5", "--timesteps", "512", "--n-envs", "2", "--eval-starts", "2", "--max-time", "2"]
+    assert train_pursuer.main([*argv, "--out", str(out), "--no-progress", "--no-tensorboard", "--verbose", "0"]) == 0
+    meta = load_metadata(out / "model")
+    assert meta["pursuer_obs"] == "bearings" and meta["camera"] == "omnidirectional" and meta["vec_env"] == "native"
+    pursuer = make_pursuer(f"model:{out}")
+    assert pursuer.observation_kind == "bearings" and pursuer.camera == "omnidirectional"
+    final = meta["final_evaluation"]
+    replay = evaluate(
+        lambda: (make_pursuer(f"model:{out}"), OptimalEvader()),
+        np.array([r["start"] for r in final["per_start"]]),
+        GameParams(),
+        final["dt"],
+        meta["max_time"],
+        final["eval_seed"],
+    )
+    # NaN regrets (nothing captured by a model this young) compare equal as JSON
+    replayed = json.dumps(summarize(replay, meta["max_time"]), sort_keys=True)
+    assert replayed == json.dumps(final["summary"], sort_keys=True)

@@ -83,7 +83,8 @@ def test_batched_step_equals_the_float_step() -> None:
 
 def test_batch_game_plays_the_games_of_game() -> None:
     """The same starts and the same per-game controls: BatchGame and N Games follow the same trajectories,
-    with the same captures at the same steps and the same truncations."""
+    with the same captures at the same steps and the same truncations, and the evader's body heading of the
+    "velocity" mode (the vector env's exact bearings read it)."""
     params, dt, max_time, n = GameParams(), 0.01, 1.5, 60
     rng = np.random.default_rng(1)
     r, a = rng.uniform(1.01, 2.0, n), rng.uniform(-1.0, 1.0, n)  # ahead, so that some are caught
@@ -93,7 +94,9 @@ def test_batch_game_plays_the_games_of_game() -> None:
     games = [Game(params, dt, max_time) for _ in range(n)]
     for g, s in zip(games, starts, strict=True):
         g.reset_state(s)
+    np.testing.assert_array_equal(batch.heading, [g.heading for g in games])
     controls = rng.uniform(-1, 1, (int(max_time / dt) + 1, n, 4)) * [0.5, 0.5, 0.35, 0.35] + [0.5, 0.5, 0, 0]
+    controls[::7, ::3, 2:] = 0.0  # a standing evader keeps its heading
     ended = np.zeros(n, dtype=bool)
     for c in controls:
         step, captured, truncated = batch.advance(c[:, :2], c[:, 2:], ~ended)
@@ -105,6 +108,7 @@ def test_batch_game_plays_the_games_of_game() -> None:
             assert s == pytest.approx(step[i], rel=0, abs=1e-15)
             np.testing.assert_allclose(g.pose, batch.pose[i], rtol=0, atol=1e-12)
             np.testing.assert_allclose(g.q, batch.q[i], rtol=0, atol=1e-12)
+            assert g.heading == pytest.approx(batch.heading[i], rel=0, abs=1e-12)
             assert g.region == batch.region[i]
         ended |= captured | truncated
         if ended.all():

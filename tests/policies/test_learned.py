@@ -390,3 +390,54 @@ def test_a_body_turning_evaders_spaces_have_the_body_fields_and_the_rate() -> No
     plain_obs, plain_act = model_io.expected_spaces(_meta("evader", max_time=MAX_TIME, r_max=R_MAX))
     with pytest.raises(ValueError, match="observes"):
         model_io.check_spaces(plain_obs, plain_act, _body_meta(), "test")
+
+
+# --- a pursuer on its markers' bearings (issue 16) ----------------------------------------------------------------
+
+
+def _bearings_meta(camera: str = "omnidirectional") -> dict:
+    meta = _meta("pursuer", r_max=R_MAX)
+    meta.update(
+        observation=observation_layout("pursuer", pursuer_obs="bearings"), pursuer_obs="bearings", camera=camera
+    )
+    return meta
+
+
+def test_a_bearings_pursuer_observes_the_bearings_through_its_camera_in_simulate() -> None:
+    from policies import OptimalEvader
+    from pursuit_env.envs.simulate import simulate
+
+    model = FakeModel(np.array([0.4, 0.6]))
+    pursuer = LearnedPursuer(model=model, metadata=_bearings_meta())
+    assert pursuer.observation_kind == "bearings" and pursuer.camera == "omnidirectional"
+    ep = simulate(pursuer, OptimalEvader(), (0.5, 2.0), dt=0.05, max_time=0.5, seed=0)
+    assert len(model.seen) == len(ep.wheel_speeds) > 0
+    seen = np.array(model.seen)
+    assert seen.shape[1] == 27 and seen.dtype == np.float32
+    assert seen[:, 2::3].mean() > 0.9  # the omnidirectional camera sees (nearly) every marker
+    np.testing.assert_allclose(ep.wheel_speeds, np.tile([0.4, 0.6], (len(ep.wheel_speeds), 1)), atol=1e-7)
+    with pytest.raises(ValueError, match=r"bearings \(27,\)"):
+        pursuer.act(np.zeros(2, dtype=np.float32))
+    state = LearnedPursuer(model=FakeModel(np.zeros(2)), metadata=_meta("pursuer"))
+    assert state.observation_kind == "state" and state.camera is None
+
+
+def test_the_bearings_metadata_is_checked() -> None:
+    good = _bearings_meta()
+    assert observation_layout("pursuer", pursuer_obs="bearings")["kind"] == "pursuer-bearings"
+    obs_space, _ = model_io.expected_spaces(good)
+    assert obs_space == sp.bearings_space(9)
+    for change, match in [
+        ({"camera": None}, "camera"),
+        ({"camera": "fisheye"}, "camera"),
+        ({"pursuer_obs": "pixels"}, "pursuer_obs"),
+        ({"symmetry": "mirror"}, "symmetry"),
+        ({"observation": observation_layout("pursuer")}, "layout"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            LearnedPursuer(model=FakeModel(np.zeros(2)), metadata={**good, **change})
+    evader = {**_meta("evader"), "pursuer_obs": "bearings", "camera": "omnidirectional"}
+    with pytest.raises(ValueError, match="pursuer's observation"):
+        LearnedEvader(model=FakeModel(np.zeros(2)), metadata=evader)
+    with pytest.raises(ValueError, match="pursuer's observation"):
+        observation_layout("evader", pursuer_obs="bearings")

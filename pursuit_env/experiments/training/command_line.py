@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 
 from policies.learned import model_files
+from policies.model_io.metadata import PURSUER_OBS
+from pursuit_env.cameras.models import CAMERA_PRESETS
+from pursuit_env.cameras.strip import DEFAULT_STRIP_WIDTH, StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.experiments.arguments import (
     add_overwrite,
@@ -120,6 +123,35 @@ def add_symmetry_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_observation_arguments(p: argparse.ArgumentParser) -> None:
+    """--pursuer-obs, --camera, --pixel-noise: what a learning pursuer observes (train-pursuer only)."""
+    p.add_argument(
+        "--pursuer-obs",
+        choices=PURSUER_OBS,
+        default="state",
+        help="the pursuer's observation: the reduced state, or its markers' bearings (no state estimate)",
+    )
+    p.add_argument(
+        "--camera", choices=CAMERA_PRESETS, default="conventional", help="the camera of a bearings pursuer"
+    )
+    p.add_argument(
+        "--pixel-noise",
+        type=non_negative_float,
+        default=0.0,
+        help="px of Gaussian noise per marker on the native env's exact bearings, or on the strip's marker "
+        "centres (default 0)",
+    )
+    p.add_argument(
+        "--strip-width", type=positive_int, default=DEFAULT_STRIP_WIDTH, help="pixels of the one-row strip camera"
+    )
+    p.add_argument(
+        "--intensity-noise",
+        type=non_negative_float,
+        default=0.0,
+        help="Gaussian noise per strip pixel, as a fraction of full scale (default 0)",
+    )
+
+
 def check_output(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Refuse an --out that is a file, cannot be made, or holds an earlier run (without --overwrite)."""
     prepare_output(parser, args.out, args.overwrite, TRAINING_OUTPUTS)
@@ -157,6 +189,19 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         curriculum=getattr(args, "curriculum", None),
         net_arch=tuple(getattr(args, "net_arch", (64, 64))),
         symmetry=getattr(args, "symmetry", "none"),
+        pursuer_obs=getattr(args, "pursuer_obs", "state"),
+        camera=getattr(args, "camera", "conventional"),
+        pixel_noise=getattr(args, "pixel_noise", 0.0),
+        strip=strip_camera(args),
+    )
+
+
+def strip_camera(args: argparse.Namespace) -> StripCamera:
+    """The --strip-width / --pixel-noise / --intensity-noise strip camera (the defaults without those flags)."""
+    if getattr(args, "pursuer_obs", "state") != "strip":
+        return StripCamera()
+    return StripCamera(
+        width=args.strip_width, position_noise=args.pixel_noise, intensity_noise=args.intensity_noise
     )
 
 
@@ -178,6 +223,7 @@ def print_result(result: TrainResult) -> None:
 __all__ = [
     "TRAINING_OUTPUTS",
     "add_common_arguments",
+    "add_observation_arguments",
     "add_symmetry_argument",
     "check_output",
     "config_from_args",

@@ -6,7 +6,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from policies.model_io.metadata import PURSUER_OBS
 from policies.symmetry import SYMMETRIES, check_symmetry
+from pursuit_env.cameras.models import CAMERA_PRESETS
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs import spaces as sp
 from pursuit_env.envs.shaping import Shaping
 from pursuit_env.game.engine import check_evader_body
@@ -31,6 +34,10 @@ class TrainConfig:
     first ``steps`` training steps (`starts.Curriculum`); r1 <= start_radius_max.
     ``symmetry`` ("none", "front-back", "mirror"; `policies.symmetry`, pursuers only) folds the observation the
     network sees to y >= 0 (and x >= 0) and unfolds its wheel speeds, the mirror symmetries of the optimal law.
+    ``pursuer_obs`` = "bearings" trains a pursuer on its markers' bearings through ``camera`` (no state
+    estimate): in the native vector env from exact projections with ``pixel_noise`` px of noise
+    (`envs.bearings`), in the single envs from rendered and detected frames. ``pursuer_obs`` = "strip" trains
+    it on the one-row image of ``strip`` (`cameras.strip`: the paper's 1D projection in pixels, its own noise).
     Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt``.
     """
 
@@ -65,6 +72,10 @@ class TrainConfig:
     evader_body: str = "velocity"  # "controlled": the evader turns its own body (a third action, Evader-v1)
     curriculum: tuple[float, float, int] | None = None  # (r0, r1, steps): the start radii's schedule (starts.py)
     symmetry: str = "none"  # the pursuer's mirror fold of (x, y) and unfold of (u1, u2) (policies.symmetry)
+    pursuer_obs: str = "state"  # a learning pursuer's observation: "state" or "bearings" (its markers' bearings)
+    camera: str = "conventional"  # the camera preset a bearings pursuer sees through (pursuit_env.cameras)
+    pixel_noise: float = 0.0  # px of Gaussian noise on each marker of the native env's exact bearings
+    strip: StripCamera = field(default_factory=StripCamera)  # the one-row camera of a "strip" pursuer
 
     def __post_init__(self) -> None:
         if self.role not in ("evader", "pursuer"):
@@ -103,9 +114,28 @@ class TrainConfig:
             raise ValueError(f"net_arch must be one or more positive layer widths, got {self.net_arch!r}")
         self._check_curriculum()
         check_symmetry(self.symmetry)
+        self._check_observation()
         if self.symmetry != "none" and self.role != "pursuer":
             raise ValueError(
                 f"symmetry {self.symmetry!r} is the pursuer's (the law's mirror images); an evader trains with 'none'"
+            )
+
+    def _check_observation(self) -> None:
+        if self.pursuer_obs not in PURSUER_OBS:
+            raise ValueError(f"pursuer_obs must be one of {PURSUER_OBS}, got {self.pursuer_obs!r}")
+        if self.camera not in CAMERA_PRESETS:
+            raise ValueError(f"camera must be one of {CAMERA_PRESETS}, got {self.camera!r}")
+        if not isinstance(self.strip, StripCamera):
+            raise ValueError(f"strip must be a StripCamera, got {self.strip!r}")
+        if not (math.isfinite(self.pixel_noise) and self.pixel_noise >= 0):
+            raise ValueError(f"pixel_noise must be a non-negative number of pixels, got {self.pixel_noise!r}")
+        if self.pursuer_obs == "state":
+            return
+        if self.role != "pursuer":
+            raise ValueError(f"pursuer_obs {self.pursuer_obs!r} is a learning pursuer's observation, not an evader's")
+        if self.symmetry != "none":
+            raise ValueError(
+                f"symmetry {self.symmetry!r} folds the reduced state; a {self.pursuer_obs} pursuer trains with 'none'"
             )
 
     def _check_curriculum(self) -> None:

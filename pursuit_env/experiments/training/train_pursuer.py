@@ -6,6 +6,11 @@ wheel speeds, Eq. 3) against a fixed evader: a scripted one of `policies.registr
 training reward is minus the elapsed time minus the distance shaping `shaping * (r' - r)/Vp`; evaluation
 is the true capture time of `simulate` against `game_value`: regret = capture time - value, per start.
 
+With ``--pursuer-obs bearings`` the agent observes its markers' bearings through ``--camera`` instead
+(`PursuitEvasion/PursuerBearings-v0`; the native vector env projects them exactly, with ``--pixel-noise``),
+the image-space policy of the paper's future work; evaluation renders that camera's frames (the ideal world,
+0.5 px noise) and detects the markers in them.
+
 Example: ``pursuit-env train-pursuer --evader random --timesteps 200000 --out runs/pursuer-random``;
 the model is then ``--pursuer model:runs/pursuer-random``.
 """
@@ -19,6 +24,7 @@ from policies.registry import SCRIPTED_EVADERS
 from pursuit_env.experiments.arguments import command_parser
 from pursuit_env.experiments.training.command_line import (
     add_common_arguments,
+    add_observation_arguments,
     add_symmetry_argument,
     check_output,
     config_from_args,
@@ -33,6 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--evader", default="random", help=f"fixed evader: {', '.join(SCRIPTED_EVADERS)} or model:PATH")
     add_common_arguments(parser, "runs/pursuer")
     add_symmetry_argument(parser)
+    add_observation_arguments(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         build_evader(args.evader, trust_model=args.trust_model)  # fail before any work on a bad evader

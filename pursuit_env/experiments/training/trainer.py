@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from policies.learned import export_policy, model_paths, observation_layout, params_to_dict
+from policies.model_io.metadata import STRIP_KEYS
 from pursuit_env.envs import spaces as sp
 from pursuit_env.experiments.training.callbacks import _callbacks, progress_mode
 from pursuit_env.experiments.training.config import TrainConfig
@@ -66,7 +67,10 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
             "description": "training reward: time survived per step (evader) / minus it (pursuer) plus "
             "shaping*(r'-r)/Vp (evader) / minus it (pursuer); evaluation uses the true capture time",
         },
-        "observation": observation_layout(cfg.role, cfg.evader_body == "controlled"),
+        "observation": observation_layout(
+            cfg.role, cfg.evader_body == "controlled", cfg.pursuer_obs, cfg.strip.width
+        ),
+        **_observation_source(cfg),
         "action": action_description(cfg),
         "symmetry": cfg.symmetry,
         "evader_body": cfg.evader_body,
@@ -83,6 +87,15 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
             "torch": torch.__version__,
         },
     }
+
+
+def _observation_source(cfg: TrainConfig) -> dict[str, Any]:
+    """A bearings pursuer's metadata: what it observes, through which camera, with which training noise."""
+    if cfg.pursuer_obs == "state":
+        return {}
+    if cfg.pursuer_obs == "strip":
+        return {"pursuer_obs": "strip", "strip": {k: getattr(cfg.strip, k) for k in STRIP_KEYS}}
+    return {"pursuer_obs": cfg.pursuer_obs, "camera": cfg.camera, "pixel_noise": cfg.pixel_noise}
 
 
 @dataclass

@@ -95,7 +95,14 @@ def make_single_env(
         evader = build_evader(cfg.opponent, cfg.trust_model)
         body = getattr(evader, "evader_body", "velocity")
         env = PursuerEnv(
-            evader=evader, pursuer_obs="state", sensing=cfg.sensing, evader_body=body, **common
+            evader=evader,
+            pursuer_obs=cfg.pursuer_obs,
+            camera=cfg.camera,
+            strip=cfg.strip,
+            noise=noise,
+            sensing=cfg.sensing,
+            evader_body=body,
+            **common,
         )
     env = StartPool(env, pool, seed) if pool is not None else env
     return MirrorFold(env, cfg.symmetry) if cfg.symmetry != "none" else env
@@ -117,7 +124,15 @@ def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tup
         if cfg.role == "evader":
             native: _EvaderVec | _PursuerVec = _EvaderVec(cfg.n_envs, make_batch_pursuer(cfg.opponent), **common)
         else:
-            native = _PursuerVec(cfg.n_envs, make_batch_evader(cfg.opponent), **common)
+            native = _PursuerVec(
+                cfg.n_envs,
+                make_batch_evader(cfg.opponent),
+                pursuer_obs=cfg.pursuer_obs,
+                camera=cfg.camera,
+                pixel_noise=cfg.pixel_noise,
+                strip=cfg.strip,
+                **common,
+            )
         native.start_pool = pool
         venv: Any = NativeVecEnv(native, cfg.symmetry)
     else:
