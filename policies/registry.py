@@ -128,17 +128,44 @@ def make_evader(spec: str, *, trust_model: bool = False) -> Any:
     return EVADERS[name](arg)
 
 
-BATCH_PURSUERS: dict[str, Callable[[str | None], Any]] = {"feedback": _no_arg(BatchFeedbackPursuer)}
-"""Batched pursuers for the native vector env (`pursuit_env.envs.vector.BatchPolicy`)."""
+def _batch_model_pursuer(arg: str | None) -> Any:
+    from policies.batched_learned import BatchLearnedPursuer
+
+    return BatchLearnedPursuer(_model_pursuer(arg))
+
+
+def _batch_model_evader(arg: str | None) -> Any:
+    from policies.batched_learned import BatchLearnedEvader
+
+    return BatchLearnedEvader(_model_evader(arg))
+
+
+def _batch_model_evaders(arg: str | None) -> Any:
+    from policies.batched_learned import BatchLearnedEvader
+
+    if not arg:
+        raise ValueError("evader 'models' needs paths: models:PATH1,PATH2,...")
+    return BatchLearnedEvader([_model_evader(p) for p in arg.split(",")])
+
+
+BATCH_PURSUERS: dict[str, Callable[[str | None], Any]] = {
+    "feedback": _no_arg(BatchFeedbackPursuer),
+    "model": _batch_model_pursuer,
+}
+"""Batched pursuers for the native vector env (`pursuit_env.envs.vector.BatchPolicy`); ``model:PATH`` is a
+state `LearnedPursuer` (its safe export), batched."""
 BATCH_EVADERS: dict[str, Callable[[str | None], Any]] = {
     "random": _no_arg(BatchRandomEvader),
     "optimal": _no_arg(BatchOptimalEvader),
+    "model": _batch_model_evader,
+    "models": _batch_model_evaders,
 }
-"""Batched evaders for the native vector env."""
+"""Batched evaders for the native vector env; ``model:PATH`` is a `LearnedEvader` (its safe export) whose
+body follows its velocity, batched; ``models:PATH1,PATH2,...`` a uniform mixture of them, one drawn per game."""
 
 
 def make_batch_pursuer(spec: str) -> Any:
-    """A batched pursuer of the native vector env from its name: feedback."""
+    """A batched pursuer of the native vector env from its name: feedback, model:PATH."""
     name, arg = _split(spec)
     if name not in BATCH_PURSUERS:
         raise ValueError(f"the native vector env has no batched pursuer {name!r}; choose from {sorted(BATCH_PURSUERS)}")
@@ -146,7 +173,7 @@ def make_batch_pursuer(spec: str) -> Any:
 
 
 def make_batch_evader(spec: str) -> Any:
-    """A batched evader of the native vector env from its name: random, optimal."""
+    """A batched evader of the native vector env from its name: random, optimal, model:PATH."""
     name, arg = _split(spec)
     if name not in BATCH_EVADERS:
         raise ValueError(f"the native vector env has no batched evader {name!r}; choose from {sorted(BATCH_EVADERS)}")

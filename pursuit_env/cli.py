@@ -23,6 +23,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": (f"{EXPERIMENTS}.reproduce.job", "the paper's Sec. 6 experiments: figures, a GIF, results.md"),
     "train-evader": (f"{EXPERIMENTS}.training.train_evader", "train an adversarial evader with stable-baselines3"),
     "train-pursuer": (f"{EXPERIMENTS}.training.train_pursuer", "train a learned pursuer with stable-baselines3"),
+    "self-play": (
+        f"{EXPERIMENTS}.training.self_play",
+        "a learned pursuer and evader trained in alternation; exploitability per round",
+    ),
     "train-rllib": (f"{EXPERIMENTS}.training.train_rllib", "train with RLlib PPO (needs Ray: see the README)"),
     "training-report": (f"{EXPERIMENTS}.training.training_report", "every training number of docs/training.md"),
 }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -332,3 +334,45 @@ def test_a_bearings_pursuer_trains_and_plays_from_disk_as_trained(tmp_path) -> N
     # NaN regrets (nothing captured by a model this young) compare equal as JSON
     replayed = json.dumps(summarize(replay, meta["max_time"]), sort_keys=True)
     assert replayed == json.dumps(final["summary"], sort_keys=True)
+
+
+# --- self-play, warm starts, the evaluation opponent ------------------------------------------------------------
+
+
+def test_self_play_trains_in_alternation_and_measures_each_round(tmp_path) -> None:
+    """One round at a tiny budget: P0 (vs random), E1 (vs P0, native env with the batched P0), P1 (vs the
+    mixture {E1}, warm-started from P0); the record holds every measurement and the table every round."""
+    import json
+
+    from pursuit_env.experiments.training import self_play
+
+    out = tmp_path / "sp"
+    argv = ["--rounds", "1", "--pursuer-steps", "256", "--evader-steps", "256", "--n-envs", "2"]
+    assert self_play.main([*argv, "--eval-starts", "2", "--out", str(out)]) == 0
+    record = json.loads((out / "self_play.json").read_text())
+    assert [r["round"] for r in record["rounds"]] == [0, 1]
+    r1 = record["rounds"][1]
+    for key in ("evader_vs_law", "evader_vs_previous_pursuer", "pursuer_vs_optimal", "pursuer_vs_evader"):
+        assert r1[key]["n"] == 2
+    # the law catches every evader within the value (up to the time step): V - survival >= 0
+    assert r1["evader_vs_law"]["captured"] == 2 and r1["evader_vs_law"]["mean_survival_minus_value"] < 0.06
+    p1, e1 = load_metadata(out / "round-1" / "pursuer"), load_metadata(out / "round-1" / "evader")
+    assert p1["vec_env"] == e1["vec_env"] == "native"
+    assert p1["evader"] == f"models:{out / 'round-1' / 'evader'}" and p1["eval_opponent"] == "optimal"
+    assert p1["init_model"] == str(out / "round-0" / "pursuer" / "model")
+    assert e1["pursuer"] == f"model:{out / 'round-0' / 'pursuer'}"
+    table = (out / "self_play.md").read_text()
+    assert table.count("\n") == 4 and "| 1 |" in table
+
+
+def test_a_warm_start_copies_the_weights_and_refuses_another_network(tmp_path) -> None:
+    from policies.model_io import load_policy
+    from pursuit_env.experiments.training.trainer import train
+
+    first = train(_cfg(total_timesteps=256, n_envs=2, n_eval_starts=1, max_time=2.0, out=str(tmp_path / "a")))
+    cfg = _cfg(total_timesteps=64, n_envs=2, n_eval_starts=1, max_time=2.0, learning_rate=1e-12)
+    again = train(replace(cfg, init_model=str(first.model_path), out=str(tmp_path / "b")))
+    a, b = load_policy(first.model_path).state_dict(), load_policy(again.model_path).state_dict()
+    assert all(np.allclose(a[k].numpy(), b[k].numpy(), atol=1e-5) for k in a)
+    with pytest.raises(ValueError, match="net_arch"):
+        train(replace(cfg, net_arch=(32,), init_model=str(first.model_path), out=str(tmp_path / "c")))

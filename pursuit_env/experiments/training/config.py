@@ -38,7 +38,9 @@ class TrainConfig:
     estimate): in the native vector env from exact projections with ``pixel_noise`` px of noise
     (`envs.bearings`), in the single envs from rendered and detected frames. ``pursuer_obs`` = "strip" trains
     it on the one-row image of ``strip`` (`cameras.strip`: the paper's 1D projection in pixels, its own noise).
-    Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt``.
+    Evaluation plays ``n_eval_starts`` held-out starts (drawn from ``eval_seed``) at ``eval_dt`` against
+    ``eval_opponent`` (default the training opponent). ``init_model`` (a safe export's path) warm-starts the
+    network from that model's weights: same role, algorithm, network and observation (self-play's rounds).
     """
 
     role: str
@@ -76,6 +78,8 @@ class TrainConfig:
     camera: str = "conventional"  # the camera preset a bearings pursuer sees through (pursuit_env.cameras)
     pixel_noise: float = 0.0  # px of Gaussian noise on each marker of the native env's exact bearings
     strip: StripCamera = field(default_factory=StripCamera)  # the one-row camera of a "strip" pursuer
+    init_model: str | None = None  # start from this safe export's weights (same algorithm and network)
+    eval_opponent: str | None = None  # the evaluation's opponent (default: the training opponent)
 
     def __post_init__(self) -> None:
         if self.role not in ("evader", "pursuer"):

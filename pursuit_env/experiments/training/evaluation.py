@@ -88,10 +88,11 @@ def learned_policy(model: Any, metadata: dict[str, Any]) -> LearnedEvader | Lear
 
 
 def eval_pair_factory(cfg: TrainConfig, policy: Any, plan_cache: dict | None) -> Callable[[], tuple[Any, Any]]:
-    """(pursuer, evader) factory for evaluating ``policy`` against ``cfg``'s opponent."""
+    """(pursuer, evader) factory for evaluating ``policy`` against ``cfg``'s evaluation opponent."""
+    opponent = cfg.eval_opponent or cfg.opponent
     if cfg.role == "evader":
-        return lambda: (build_pursuer(cfg.opponent, plan_cache, cfg.trust_model), policy)
-    return lambda: (policy, build_evader(cfg.opponent, cfg.trust_model))
+        return lambda: (build_pursuer(opponent, plan_cache, cfg.trust_model), policy)
+    return lambda: (policy, build_evader(opponent, cfg.trust_model))
 
 
 def _signed(v: float) -> str:

@@ -73,6 +73,8 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         **_observation_source(cfg),
         "action": action_description(cfg),
         "symmetry": cfg.symmetry,
+        "init_model": cfg.init_model,
+        "eval_opponent": cfg.eval_opponent or cfg.opponent,
         "evader_body": cfg.evader_body,
         "sensing": cfg.sensing,
         "seed": cfg.seed,
@@ -134,6 +136,19 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
     return sb3.TD3("MlpPolicy", venv, action_noise=noise, policy_kwargs={"net_arch": arch}, **off)
 
 
+def warm_start(model: Any, path: str, meta: dict[str, Any]) -> None:
+    """Copy the weights of the safe export at ``path`` into ``model``'s policy (loads no code: `load_policy`);
+    the role, algorithm, network and observation layout must be the run's."""
+    from policies.model_io import load_metadata, load_policy
+
+    init = load_metadata(path)
+    for key in ("role", "algo", "observation", "net_arch", "symmetry"):
+        if init.get(key) != meta.get(key):
+            raise ValueError(f"init_model {path}: its {key} {init.get(key)!r} is not this run's {meta.get(key)!r}")
+    state = load_policy(path, init).state_dict()
+    model.policy.load_state_dict(state, strict=True)
+
+
 def train(cfg: TrainConfig) -> TrainResult:
     """Train, evaluate (periodically and at the end), checkpoint and save ``cfg``'s model and metadata."""
     import torch
@@ -158,6 +173,8 @@ def train(cfg: TrainConfig) -> TrainResult:
     meta["tensorboard_log"] = tb
     venv = make_vec_env(cfg, pool, plan_cache)
     model = make_model(cfg, venv, tb)
+    if cfg.init_model is not None:
+        warm_start(model, cfg.init_model, meta)
     PeriodicEvaluation, TqdmProgress = _callbacks()
     evaluator = PeriodicEvaluation(cfg, meta, plan_cache)
     callbacks: list[Any] = [evaluator]

@@ -20,10 +20,30 @@ from pursuit_env.sensing import REFERENCE_NOISE
 
 def native_vector_possible(cfg: TrainConfig) -> bool:
     """Whether the opponent has a batched policy for the native vector env (`policies.registry`), which has no
-    camera and no evader body: so only with the evader's body following its velocity."""
+    camera and no evader body: so only with the evader's body following its velocity. A ``model:PATH``
+    opponent is batched when its safe export is there and it is a state pursuer / an evader whose body follows
+    its velocity (read from its metadata, which runs nothing)."""
     if cfg.evader_body != "velocity":
         return False
+    name, _, path = cfg.opponent.partition(":")
+    if name == "model":
+        return _batchable_model(path, "pursuer" if cfg.role == "evader" else "evader")
+    if name == "models" and cfg.role == "pursuer":
+        return all(_batchable_model(p, "evader") for p in path.split(","))
     return cfg.opponent in (BATCH_PURSUERS if cfg.role == "evader" else BATCH_EVADERS)
+
+
+def _batchable_model(path: str, role: str) -> bool:
+    from policies.model_io import controls_body, load_metadata, model_files, model_pursuer_obs
+
+    try:
+        meta = load_metadata(path)
+        weights = model_files(path).weights.is_file()
+    except (OSError, ValueError):
+        return False  # building the opponent then fails with the loader's own message
+    if not weights or meta.get("role") != role:
+        return False
+    return model_pursuer_obs(meta) == "state" if role == "pursuer" else not controls_body(meta)
 
 
 def vec_env_kind(cfg: TrainConfig) -> str:
