@@ -53,6 +53,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
                 f"{EXPERIMENTS}.studies.accuracy_sensing",
                 "range error of each visual pipeline under each sensing preset, occlusion on",
             ),
+            "learning-curves": (
+                f"{EXPERIMENTS}.studies.learning_curves",
+                "learned pursuers' held-out capture and regret against training steps (PNG + table)",
+            ),
             "boundary-layer": (f"{EXPERIMENTS}.studies.boundary_layer", "regret vs the law's boundary layer"),
             "calibration": (f"{EXPERIMENTS}.studies.calibration_study", "self-calibration accuracy"),
             "calibration-games": (f"{EXPERIMENTS}.studies.calibration_games", "self-calibrated pursuer in play"),

@@ -376,3 +376,23 @@ def test_a_warm_start_copies_the_weights_and_refuses_another_network(tmp_path) -
     assert all(np.allclose(a[k].numpy(), b[k].numpy(), atol=1e-5) for k in a)
     with pytest.raises(ValueError, match="net_arch"):
         train(replace(cfg, net_arch=(32,), init_model=str(first.model_path), out=str(tmp_path / "c")))
+
+
+def test_learning_curves_read_the_runs_evaluations_and_plot_them(tmp_path, capsys) -> None:
+    from pursuit_env.experiments.studies import learning_curves
+
+    run = tmp_path / "run"
+    argv = ["--evader", "optimal", "--timesteps", "512", "--n-envs", "2", "--eval-freq", "256", "--eval-starts", "2"]
+    assert train_pursuer.main([*argv, "--max-time", "2", "--out", str(run), "--no-progress", "--verbose", "0"]) == 0
+    curve = learning_curves.run_curve(run)
+    meta = load_metadata(run / "model")
+    steps = [p["timesteps"] for p in curve["points"]]
+    assert len(steps) >= 2 and steps == sorted(steps) and steps[-1] == meta["num_timesteps"]
+    assert steps[:-1] == [e["timesteps"] for e in meta["evaluations"]]
+    final = meta["final_evaluation"]["summary"]
+    assert curve["points"][-1]["captured"] == final["captured"] / final["n"]
+    out = tmp_path / "curves.png"
+    assert learning_curves.main([str(run), "--out", str(out)]) == 0
+    assert out.stat().st_size > 1000 and f"| state | {steps[-1]} |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        learning_curves.main([str(tmp_path / "missing")])
