@@ -13,6 +13,7 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 import pursuit_env.envs as envs_module
 from pursuit_env.cameras import ImageNoise, MarkerSensor, PinholeCamera
 from pursuit_env.cameras.render import marker_radii_px
+from pursuit_env.cameras.strip import StripCamera
 from pursuit_env.envs import EpisodeEndedError, env, parallel_env
 from pursuit_env.envs import spaces as sp
 from pursuit_env.game import partition
@@ -37,6 +38,7 @@ def _actions(rng: np.random.Generator, n: int) -> list[dict[str, np.ndarray]]:
         {"pursuer_obs": "state"},
         {"pursuer_obs": "image"},
         {"pursuer_obs": "bearings", "camera": "omnidirectional"},
+        {"pursuer_obs": "strip", "strip": StripCamera(position_noise=0.2, intensity_noise=0.02)},
         {"pursuer_obs": "image", "camera": "conventional-narrow", "evader_body": "facing"},
     ],
 )
@@ -63,11 +65,12 @@ def test_seed_tests(pursuer_obs: str) -> None:
     parallel_seed_test(lambda: parallel_env(pursuer_obs=pursuer_obs, noise=noise))
 
 
-@pytest.mark.parametrize("pursuer_obs", ["image", "bearings", "state"])
+@pytest.mark.parametrize("pursuer_obs", ["image", "bearings", "state", "strip"])
 def test_many_step_determinism_bit_for_bit(pursuer_obs: str) -> None:
     """Same seed and actions: identical observations (images included, with noise) over several episodes."""
     noise = ImageNoise(pixel_std=0.7, blur_sigma=0.8, drop_probability=0.1)
-    kw = dict(pursuer_obs=pursuer_obs, noise=noise, max_time=1.5)
+    strip = StripCamera(position_noise=0.5, intensity_noise=0.05)
+    kw = dict(pursuer_obs=pursuer_obs, noise=noise, max_time=1.5, strip=strip)
     a, b = parallel_env(**kw), parallel_env(**kw)
     acts = _actions(np.random.default_rng(3), 400)
     oa, _ = a.reset(seed=11)
@@ -354,9 +357,10 @@ def test_camera_instance_is_accepted() -> None:
 # --- pickling, SuperSuit and the global state ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("pursuer_obs", ["state", "image", "bearings"])
+@pytest.mark.parametrize("pursuer_obs", ["state", "image", "bearings", "strip"])
 def test_env_pickles_mid_episode_and_continues_identically(pursuer_obs: str) -> None:
-    penv = parallel_env(pursuer_obs=pursuer_obs, noise=ImageNoise(pixel_std=0.3), start=(0.5, 3.0))
+    strip = StripCamera(position_noise=0.3, intensity_noise=0.05)
+    penv = parallel_env(pursuer_obs=pursuer_obs, noise=ImageNoise(pixel_std=0.3), start=(0.5, 3.0), strip=strip)
     penv.reset(seed=5)
     acts = _actions(np.random.default_rng(0), 30)
     for act in acts[:10]:
