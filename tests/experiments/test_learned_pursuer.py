@@ -396,3 +396,23 @@ def test_learning_curves_read_the_runs_evaluations_and_plot_them(tmp_path, capsy
     assert out.stat().st_size > 1000 and f"| state | {steps[-1]} |" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         learning_curves.main([str(tmp_path / "missing")])
+
+
+def test_entropy_coefficient_and_reward_normalization_options(tmp_path) -> None:
+    for bad, match in [("auto", "SAC's"), ("auto_x", "auto_X"), (-1.0, "non-negative"), (float("nan"), "non-negative")]:
+        with pytest.raises(ValueError, match=match):
+            _cfg(ent_coef=bad, algo="sac" if bad == "auto_x" else "ppo")
+    with pytest.raises(ValueError, match="TD3"):
+        _cfg(algo="td3", ent_coef=0.1)
+    from pursuit_env.experiments.training.trainer import make_model
+    from pursuit_env.experiments.training.training_envs import make_vec_env
+
+    cfg = _cfg(algo="sac", ent_coef="auto_0.01", normalize_reward=True, n_envs=2, tensorboard=False)
+    venv = make_vec_env(cfg, None, None)
+    assert type(venv).__name__ == "VecNormalize" and venv.norm_reward and not venv.norm_obs
+    model = make_model(cfg, venv, None)
+    assert float(model.log_ent_coef.exp().item()) == pytest.approx(0.01)
+    ppo = make_model(_cfg(ent_coef=0.003, n_envs=2), make_vec_env(_cfg(n_envs=2), None, None), None)
+    assert ppo.ent_coef == 0.003
+    meta = base_metadata(cfg)
+    assert meta["ent_coef"] == "auto_0.01" and meta["normalize_reward"] is True

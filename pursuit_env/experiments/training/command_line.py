@@ -40,6 +40,13 @@ def curriculum_option(text: str) -> tuple[float, float, int]:
         raise argparse.ArgumentTypeError(str(err)) from err
 
 
+def ent_coef_option(text: str) -> float | str:
+    """--ent-coef: a non-negative number, or SAC's "auto" / "auto_X" (checked by TrainConfig)."""
+    if text == "auto" or text.startswith("auto_"):
+        return text
+    return non_negative_float(text)
+
+
 def net_arch_option(text: str) -> tuple[int, ...]:
     """--net-arch W1,W2,...: the MLP's hidden layer widths."""
     try:
@@ -87,6 +94,17 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     )
     p.add_argument("--net-arch", type=net_arch_option, default=(64, 64), help="hidden layer widths, e.g. 256,256")
     p.add_argument("--gamma", type=positive_float, default=0.99, help="discount factor, in (0, 1]")
+    p.add_argument(
+        "--ent-coef",
+        type=ent_coef_option,
+        default=None,
+        help="entropy coefficient: a number (PPO, A2C, SAC) or SAC's 'auto' / 'auto_X' (default: SB3's)",
+    )
+    p.add_argument(
+        "--normalize-reward",
+        action="store_true",
+        help="train on rewards divided by a running std of the discounted return (VecNormalize, rewards only)",
+    )
     p.add_argument("--learning-rate", type=positive_float, default=3e-4, help="the optimizer's learning rate")
     p.add_argument("--eval-freq", type=non_negative_int, default=0, help="evaluate every N steps (0: only at the end)")
     p.add_argument("--eval-starts", type=positive_int, default=12, help="held-out evaluation starts")
@@ -193,6 +211,8 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         camera=getattr(args, "camera", "conventional"),
         pixel_noise=getattr(args, "pixel_noise", 0.0),
         strip=strip_camera(args),
+        ent_coef=getattr(args, "ent_coef", None),
+        normalize_reward=getattr(args, "normalize_reward", False),
     )
 
 

@@ -79,6 +79,9 @@ class TrainConfig:
     pixel_noise: float = 0.0  # px of Gaussian noise on each marker of the native env's exact bearings
     strip: StripCamera = field(default_factory=StripCamera)  # the one-row camera of a "strip" pursuer
     init_model: str | None = None  # start from this safe export's weights (same algorithm and network)
+    ent_coef: float | str | None = None  # the entropy coefficient (PPO / A2C: a number; SAC: a number, "auto",
+    # "auto_X"); None keeps SB3's default
+    normalize_reward: bool = False  # train on rewards scaled by a running std of the discounted return
     eval_opponent: str | None = None  # the evaluation's opponent (default: the training opponent)
 
     def __post_init__(self) -> None:
@@ -119,10 +122,31 @@ class TrainConfig:
         self._check_curriculum()
         check_symmetry(self.symmetry)
         self._check_observation()
+        self._check_ent_coef()
         if self.symmetry != "none" and self.role != "pursuer":
             raise ValueError(
                 f"symmetry {self.symmetry!r} is the pursuer's (the law's mirror images); an evader trains with 'none'"
             )
+
+    def _check_ent_coef(self) -> None:
+        c = self.ent_coef
+        if c is None:
+            return
+        if isinstance(c, str):
+            if self.algo != "sac" or not (c == "auto" or c.startswith("auto_")):
+                raise ValueError(f"ent_coef {c!r}: 'auto' / 'auto_X' is SAC's; give a number for {self.algo}")
+            if c.startswith("auto_"):
+                try:
+                    ok = float(c[5:]) > 0
+                except ValueError:
+                    ok = False
+                if not ok:
+                    raise ValueError(f"ent_coef {c!r}: auto_X needs a positive initial value X")
+            return
+        if isinstance(c, bool) or not (math.isfinite(c) and c >= 0):
+            raise ValueError(f"ent_coef must be a non-negative number, got {c!r}")
+        if self.algo == "td3":
+            raise ValueError("ent_coef: TD3 has no entropy term")
 
     def _check_observation(self) -> None:
         if self.pursuer_obs not in PURSUER_OBS:

@@ -82,6 +82,8 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         "vec_env": vec_env_kind(cfg),
         "gamma": cfg.gamma,
         "net_arch": list(cfg.net_arch),
+        "ent_coef": cfg.ent_coef,
+        "normalize_reward": cfg.normalize_reward,
         "total_timesteps": cfg.total_timesteps,
         "versions": {
             "pursuit_env": pursuit_env.__version__,
@@ -114,6 +116,7 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
     import stable_baselines3 as sb3
 
     arch = list(cfg.net_arch)
+    extra: dict[str, Any] = {} if cfg.ent_coef is None else {"ent_coef": cfg.ent_coef}
     common: dict[str, Any] = dict(
         gamma=cfg.gamma,
         learning_rate=cfg.learning_rate,
@@ -125,12 +128,14 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
     if cfg.algo == "ppo":
         n_steps = max(32, 1024 // cfg.n_envs)
         batch = min(256, n_steps * cfg.n_envs)
-        return sb3.PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=batch, policy_kwargs={"net_arch": arch}, **common)
+        return sb3.PPO(
+            "MlpPolicy", venv, n_steps=n_steps, batch_size=batch, policy_kwargs={"net_arch": arch}, **extra, **common
+        )
     if cfg.algo == "a2c":
-        return sb3.A2C("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **common)
+        return sb3.A2C("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **extra, **common)
     off = dict(learning_starts=min(1000, cfg.total_timesteps // 10), buffer_size=200_000, **common)
     if cfg.algo == "sac":
-        return sb3.SAC("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **off)
+        return sb3.SAC("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **extra, **off)
     n = int(np.prod(venv.action_space.shape))
     noise = sb3.common.noise.NormalActionNoise(np.zeros(n), 0.2 * np.ones(n))
     return sb3.TD3("MlpPolicy", venv, action_noise=noise, policy_kwargs={"net_arch": arch}, **off)

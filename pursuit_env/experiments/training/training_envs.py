@@ -129,8 +129,9 @@ def make_single_env(
 
 
 def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tuple, np.ndarray] | None) -> Any:
-    """The SB3 VecEnv (with VecMonitor) for ``cfg``."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+    """The SB3 VecEnv (with VecMonitor; with ``normalize_reward``, VecNormalize of the rewards only, so the saved
+    policy sees the env's own observations) for ``cfg``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 
     kind = vec_env_kind(cfg)
     if kind == "native":
@@ -158,7 +159,10 @@ def make_vec_env(cfg: TrainConfig, pool: np.ndarray | None, plan_cache: dict[tup
     else:
         fns = [partial(make_single_env, cfg, pool, cfg.seed + i, plan_cache) for i in range(cfg.n_envs)]
         venv = SubprocVecEnv(fns, start_method="fork") if kind == "subproc" else DummyVecEnv(fns)
-    return VecMonitor(venv)
+    monitored = VecMonitor(venv)
+    if cfg.normalize_reward:
+        return VecNormalize(monitored, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    return monitored
 
 
 __all__ = ["MirrorFold", "make_single_env", "make_vec_env", "native_vector_possible", "vec_env_kind"]
