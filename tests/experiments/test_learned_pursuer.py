@@ -412,7 +412,11 @@ def test_entropy_coefficient_and_reward_normalization_options(tmp_path) -> None:
     assert type(venv).__name__ == "VecNormalize" and venv.norm_reward and not venv.norm_obs
     model = make_model(cfg, venv, None)
     assert float(model.log_ent_coef.exp().item()) == pytest.approx(0.01)
-    ppo = make_model(_cfg(ent_coef=0.003, n_envs=2), make_vec_env(_cfg(n_envs=2), None, None), None)
-    assert ppo.ent_coef == 0.003
+    ppo = make_model(_cfg(ent_coef=0.003, target_kl=0.05, n_envs=2), make_vec_env(_cfg(n_envs=2), None, None), None)
+    assert ppo.ent_coef == 0.003 and ppo.target_kl == 0.05
+    with pytest.raises(ValueError, match="target_kl is PPO's"):
+        _cfg(algo="sac", target_kl=0.05)
+    with pytest.raises(ValueError, match="positive"):
+        _cfg(target_kl=0.0)
     meta = base_metadata(cfg)
     assert meta["ent_coef"] == "auto_0.01" and meta["normalize_reward"] is True

@@ -101,6 +101,12 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
         help="entropy coefficient: a number (PPO, A2C, SAC) or SAC's 'auto' / 'auto_X' (default: SB3's)",
     )
     p.add_argument(
+        "--target-kl",
+        type=positive_float,
+        default=None,
+        help="PPO: stop an update's epochs once the approximate KL divergence exceeds 1.5 x this (default: none)",
+    )
+    p.add_argument(
         "--normalize-reward",
         action="store_true",
         help="train on rewards divided by a running std of the discounted return (VecNormalize, rewards only)",
@@ -213,6 +219,7 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         strip=strip_camera(args),
         ent_coef=getattr(args, "ent_coef", None),
         normalize_reward=getattr(args, "normalize_reward", False),
+        target_kl=getattr(args, "target_kl", None),
     )
 
 

@@ -82,6 +82,7 @@ class TrainConfig:
     ent_coef: float | str | None = None  # the entropy coefficient (PPO / A2C: a number; SAC: a number, "auto",
     # "auto_X"); None keeps SB3's default
     normalize_reward: bool = False  # train on rewards scaled by a running std of the discounted return
+    target_kl: float | None = None  # PPO: stop an update's epochs once the approximate KL exceeds 1.5 x this
     eval_opponent: str | None = None  # the evaluation's opponent (default: the training opponent)
 
     def __post_init__(self) -> None:
@@ -123,6 +124,11 @@ class TrainConfig:
         check_symmetry(self.symmetry)
         self._check_observation()
         self._check_ent_coef()
+        if self.target_kl is not None:
+            if self.algo != "ppo":
+                raise ValueError(f"target_kl is PPO's, not {self.algo}'s")
+            if isinstance(self.target_kl, bool) or not (math.isfinite(self.target_kl) and self.target_kl > 0):
+                raise ValueError(f"target_kl must be a positive number, got {self.target_kl!r}")
         if self.symmetry != "none" and self.role != "pursuer":
             raise ValueError(
                 f"symmetry {self.symmetry!r} is the pursuer's (the law's mirror images); an evader trains with 'none'"

@@ -84,6 +84,7 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         "net_arch": list(cfg.net_arch),
         "ent_coef": cfg.ent_coef,
         "normalize_reward": cfg.normalize_reward,
+        "target_kl": cfg.target_kl,
         "total_timesteps": cfg.total_timesteps,
         "versions": {
             "pursuit_env": pursuit_env.__version__,
@@ -129,7 +130,14 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
         n_steps = max(32, 1024 // cfg.n_envs)
         batch = min(256, n_steps * cfg.n_envs)
         return sb3.PPO(
-            "MlpPolicy", venv, n_steps=n_steps, batch_size=batch, policy_kwargs={"net_arch": arch}, **extra, **common
+            "MlpPolicy",
+            venv,
+            n_steps=n_steps,
+            batch_size=batch,
+            target_kl=cfg.target_kl,
+            policy_kwargs={"net_arch": arch},
+            **extra,
+            **common,
         )
     if cfg.algo == "a2c":
         return sb3.A2C("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **extra, **common)
