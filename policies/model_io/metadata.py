@@ -206,6 +206,10 @@ def _check_pursuer_obs(meta: dict[str, Any], where: str, role: str, symmetry: st
         raise ValueError(f"{where}: a bearings pursuer needs 'camera', one of {CAMERA_PRESETS}, got {_short(camera)}")
 
 
+STRIP_KEYS = ("width", "min_radius", "position_noise", "intensity_noise")
+"""The `StripCamera` fields a strip pursuer's metadata records."""
+
+
 def model_strip(meta: dict[str, Any], where: str = "metadata") -> StripCamera:
     """The `StripCamera` a strip pursuer was trained with (its metadata's ``strip``: width and noise)."""
     spec = meta.get("strip")
@@ -217,10 +221,6 @@ def model_strip(meta: dict[str, Any], where: str = "metadata") -> StripCamera:
         raise ValueError(f"{where}: 'strip': {err}") from None
 
 
-STRIP_KEYS = ("width", "min_radius", "position_noise", "intensity_noise")
-"""The `StripCamera` fields a strip pursuer's metadata records."""
-
-
 def _layout_of(meta: dict[str, Any], role: str) -> dict[str, Any]:
     """The layout this code builds for a model of ``meta`` (its body mode, its pursuer observation)."""
     kind = model_pursuer_obs(meta)
@@ -229,7 +229,8 @@ def _layout_of(meta: dict[str, Any], role: str) -> dict[str, Any]:
 
 
 def model_pursuer_obs(meta: dict[str, Any]) -> str:
-    """What a pursuer model observes ("state", or "bearings" with its metadata's ``camera``)."""
+    """What a pursuer model observes: "state", "bearings" (through its metadata's ``camera``) or "strip" (its
+    metadata's ``strip`` camera); models from before the key observe the state."""
     return meta.get("pursuer_obs", "state")
 
 

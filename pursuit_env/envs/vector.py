@@ -1,5 +1,5 @@
 """Native vectorized envs: N games stepped at once as numpy arrays (Secs. 2-3), observing the state (or, for a
-learning pursuer, its markers' exact bearings: `envs.bearings`).
+learning pursuer, its markers' exact bearings, `envs.bearings`, or the one-row strip image, `cameras.strip`).
 
 The engine is `pursuit_env.game.engine.BatchGame`, `Game`'s step batched over N games. The fixed opponent is
 a *batched policy* handed in by the caller (`BatchPolicy`: it acts on all N games at once), e.g.
@@ -444,8 +444,7 @@ class PursuerVectorEnv(_GameVectorEnv):
         games = self.games
         if self.pursuer_obs == "state":
             return games.q.astype(np.float32)
+        body = games.heading - games.pose[:, 2]  # the evader's body heading relative to the pursuer's
         if self.pursuer_obs == "strip":
-            return render_strip(self.strip, self.pattern, games.q, games.heading - games.pose[:, 2], self.rng)
-        return exact_bearings_observation(
-            self.camera, self.pattern, games.q, games.heading - games.pose[:, 2], self.pixel_noise, self.rng
-        )
+            return render_strip(self.strip, self.pattern, games.q, body, self.rng)
+        return exact_bearings_observation(self.camera, self.pattern, games.q, body, self.pixel_noise, self.rng)

@@ -132,7 +132,8 @@ def test_the_realistic_world_hides_occluded_markers_and_delays_the_strip() -> No
     for _ in range(12):
         obs, *_ = env.step(np.array([0.2, 0.5], dtype=np.float32))
         frames.append(frame_now()[0])
-        candidates = frames[: max(1, len(frames) - latency)]  # the frame taken latency steps ago, or earlier
-        assert any(np.array_equal(obs, f) for f in candidates[-(1 + 12) :])
-        if len(frames) > latency + 1:
-            assert not np.array_equal(obs, frames[-1]) or np.array_equal(frames[-1], frames[-1 - latency])
+        # the frame taken latency steps ago, or (after a dropped frame) an earlier one; never a newer one
+        delivered = frames[: max(1, len(frames) - latency)]
+        assert any(np.array_equal(obs, f) for f in delivered)
+        newer = frames[max(1, len(frames) - latency) :]
+        assert not any(np.array_equal(obs, f) for f in newer if not any(np.array_equal(f, d) for d in delivered))
