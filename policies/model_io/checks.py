@@ -48,3 +48,19 @@ def _exact_keys(d: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
         raise ValueError(
             f"{where}: missing keys {missing or 'none'}, unknown keys {_short(unknown)}; expected {list(keys)}"
         )
+
+
+MAX_CNN_LAYERS = 4
+MAX_CNN_CHANNELS = 128
+MAX_FEATURES_DIM = 1024
+
+
+def check_strip_cnn_kwargs(width: Any, channels: Any, features_dim: Any, where: str = "StripCNN") -> None:
+    """Raise ValueError unless `policies.strip_cnn.StripCNN`'s keywords are integers within the safe loader's
+    bounds (a hostile metadata file could ask for a huge network)."""
+    _integer(width, f"{where}: width", 8, 4096)
+    if not isinstance(channels, list) or not 1 <= len(channels) <= MAX_CNN_LAYERS:
+        raise ValueError(f"{where}: channels must be a list of 1 to {MAX_CNN_LAYERS} widths, got {_short(channels)}")
+    for i, c in enumerate(channels):
+        _integer(c, f"{where}: channels[{i}]", 1, MAX_CNN_CHANNELS)
+    _integer(features_dim, f"{where}: features_dim", 1, MAX_FEATURES_DIM)

@@ -27,6 +27,12 @@ def build_policy(spec: dict[str, Any], arrays: dict[str, np.ndarray], where: str
     cls = _policy_classes()[spec["class"]]
     kwargs = dict(spec["kwargs"])
     kwargs["activation_fn"] = _activations()[kwargs["activation_fn"]]
+    extractor = kwargs.pop("features_extractor", None)
+    if extractor is not None:  # checked by validate_policy_spec: StripCNN, bounded integers
+        from policies.strip_cnn import StripCNN
+
+        kwargs["features_extractor_class"] = StripCNN
+        kwargs["features_extractor_kwargs"] = {k: extractor[k] for k in ("width", "channels", "features_dim")}
     obs_space = box_from_dict(spec["observation_space"], f"{where}: 'observation_space'")
     act_space = box_from_dict(spec["action_space"], f"{where}: 'action_space'")
     policy = cls(obs_space, act_space, lr_schedule=_zero_schedule, **kwargs)

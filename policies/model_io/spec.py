@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from policies.model_io.checks import _exact_keys, _integer, _number, _short, _type
+from policies.model_io.checks import _exact_keys, _integer, _number, _short, _type, check_strip_cnn_kwargs
 from policies.model_io.constants import (
     _KWARGS,
     _NET_ARCH_KEYS,
@@ -40,10 +40,14 @@ def policy_spec(policy: Any) -> dict[str, Any]:
             f"cannot export a {type(policy).__module__}.{type(policy).__name__}: the safe format rebuilds only "
             f"{sorted(classes)} (SB3's MlpPolicy of {ALGOS})"
         )
-    if policy.features_extractor_class is not FlattenExtractor or policy.features_extractor_kwargs:
+    extractor = _extractor_spec(policy, name)
+    if extractor is None and (
+        policy.features_extractor_class is not FlattenExtractor or policy.features_extractor_kwargs
+    ):
         raise ValueError(
             f"cannot export a policy with features extractor {policy.features_extractor_class.__name__} "
-            f"{policy.features_extractor_kwargs}: the safe format rebuilds FlattenExtractor only"
+            f"{policy.features_extractor_kwargs}: the safe format rebuilds FlattenExtractor, and StripCNN for "
+            "ActorCriticPolicy, only"
         )
     if name == "ActorCriticPolicy":
         dist = policy.dist_kwargs or {}
@@ -84,6 +88,8 @@ def policy_spec(policy: Any) -> dict[str, Any]:
     kwargs["activation_fn"] = act_name
     kwargs["normalize_images"] = bool(policy.normalize_images)
     kwargs["net_arch"] = json.loads(json.dumps(kwargs["net_arch"]))  # plain lists / dicts
+    if extractor is not None:
+        kwargs["features_extractor"] = extractor
     spec = {
         "format": POLICY_FORMAT,
         "version": POLICY_FORMAT_VERSION,
@@ -94,6 +100,42 @@ def policy_spec(policy: Any) -> dict[str, Any]:
     }
     _check_kwargs(name, kwargs, "policy")  # what we write, we can read
     return spec
+
+
+FEATURES_EXTRACTOR_KEYS = ("class", "width", "channels", "features_dim")
+"""The optional ``features_extractor`` keyword of an ActorCriticPolicy's spec: `policies.strip_cnn.StripCNN`'s."""
+
+
+def _extractor_spec(policy: Any, name: str) -> dict[str, Any] | None:
+    """The ``features_extractor`` section of a policy whose extractor is `StripCNN` (None for any other)."""
+    if policy.features_extractor_class.__name__ != "StripCNN" or name != "ActorCriticPolicy":
+        return None
+    from policies.strip_cnn import StripCNN
+
+    if policy.features_extractor_class is not StripCNN:
+        return None
+    kw = dict(policy.features_extractor_kwargs)
+    if set(kw) - {"width", "channels", "features_dim"}:
+        raise ValueError(
+            f"cannot export StripCNN keywords {sorted(kw)}: the safe format stores width, channels, features_dim"
+        )
+    spec = {
+        "class": "StripCNN",
+        "width": kw.get("width"),
+        "channels": [int(c) for c in kw.get("channels", [])],
+        "features_dim": int(kw.get("features_dim", 128)),
+    }
+    _check_extractor(spec, "policy")
+    return spec
+
+
+def _check_extractor(spec: Any, where: str) -> None:
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where}['features_extractor'] must be an object, got {_type(spec)}")
+    _exact_keys(spec, FEATURES_EXTRACTOR_KEYS, f"{where}['features_extractor']")
+    if spec["class"] != "StripCNN":
+        raise ValueError(f"{where}: features extractor {_short(spec['class'])} is not on the allow-list (StripCNN)")
+    check_strip_cnn_kwargs(spec["width"], spec["channels"], spec["features_dim"], f"{where}['features_extractor']")
 
 
 def box_to_dict(space: Any) -> dict[str, Any]:
@@ -176,6 +218,9 @@ def _check_kwargs(name: str, kwargs: Any, where: str) -> None:
     if not isinstance(kwargs, dict):
         raise ValueError(f"{where} must be an object, got {_type(kwargs)}")
     kinds = _KWARGS[name]
+    if name == "ActorCriticPolicy" and "features_extractor" in kwargs:  # optional: absent = SB3's Flatten
+        _check_extractor(kwargs["features_extractor"], where)
+        kwargs = {k: v for k, v in kwargs.items() if k != "features_extractor"}
     _exact_keys(kwargs, tuple(kinds), where)
     for key, kind in kinds.items():
         value, at = kwargs[key], f"{where}[{key!r}]"

@@ -414,6 +414,15 @@ def test_entropy_coefficient_and_reward_normalization_options(tmp_path) -> None:
     assert float(model.log_ent_coef.exp().item()) == pytest.approx(0.01)
     ppo = make_model(_cfg(ent_coef=0.003, target_kl=0.05, n_envs=2), make_vec_env(_cfg(n_envs=2), None, None), None)
     assert ppo.ent_coef == 0.003 and ppo.target_kl == 0.05
+    with pytest.raises(ValueError, match="features 'cnn' is the strip pursuer's"):
+        _cfg(features="cnn")
+    with pytest.raises(ValueError, match="features 'cnn'"):
+        _cfg(features="cnn", pursuer_obs="strip", algo="sac")
+    with pytest.raises(ValueError, match="features must be one of"):
+        _cfg(features="resnet")
+    cnn_cfg = _cfg(features="cnn", pursuer_obs="strip", n_envs=2)
+    cnn = make_model(cnn_cfg, make_vec_env(cnn_cfg, None, None), None)
+    assert type(cnn.policy.features_extractor).__name__ == "StripCNN"
     with pytest.raises(ValueError, match="target_kl is PPO's"):
         _cfg(algo="sac", target_kl=0.05)
     with pytest.raises(ValueError, match="positive"):

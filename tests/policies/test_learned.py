@@ -441,3 +441,84 @@ def test_the_bearings_metadata_is_checked() -> None:
         LearnedEvader(model=FakeModel(np.zeros(2)), metadata=evader)
     with pytest.raises(ValueError, match="pursuer's observation"):
         observation_layout("evader", pursuer_obs="bearings")
+
+
+# --- the strip pursuer's CNN (policies.strip_cnn) through the safe export -----------------------------------------
+
+
+def _strip_cnn_model(width: int = 32, seed: int = 0) -> tuple[Any, dict]:
+    sb3 = pytest.importorskip("stable_baselines3")
+    import torch as th
+
+    from policies.registry import make_evader
+    from policies.strip_cnn import StripCNN
+    from pursuit_env.cameras.strip import StripCamera
+    from pursuit_env.envs.single_agent import PursuerEnv
+
+    strip = StripCamera(width=width)
+    env = PursuerEnv(make_evader("random"), pursuer_obs="strip", strip=strip, dt=0.05, max_time=MAX_TIME)
+    kwargs = {"width": width, "channels": [4, 8], "features_dim": 16}
+    model = sb3.PPO(
+        "MlpPolicy",
+        env,
+        n_steps=32,
+        batch_size=32,
+        device="cpu",
+        seed=seed,
+        policy_kwargs={"net_arch": [16], "features_extractor_class": StripCNN, "features_extractor_kwargs": kwargs},
+    )
+    gen = th.Generator().manual_seed(seed + 1)
+    with th.no_grad():
+        for t in model.policy.state_dict().values():
+            t.add_(0.3 * th.randn(t.shape, generator=gen))
+    meta = _meta("pursuer", max_time=MAX_TIME)
+    del meta["format"]
+    meta.update(
+        observation=observation_layout("pursuer", pursuer_obs="strip", strip_width=width),
+        pursuer_obs="strip",
+        strip={"width": width, "min_radius": 0.5, "position_noise": 0.0, "intensity_noise": 0.0},
+    )
+    return model, meta
+
+
+def test_the_strip_cnn_round_trips_exactly_through_the_safe_export(tmp_path) -> None:
+    from policies.strip_cnn import StripCNN
+
+    model, meta = _strip_cnn_model()
+    path = tmp_path / "cnn"
+    saved = export_policy(model, path, meta)
+    assert saved["policy"]["kwargs"]["features_extractor"] == {
+        "class": "StripCNN",
+        "width": 32,
+        "channels": [4, 8],
+        "features_dim": 16,
+    }
+    policy = model_io.load_policy(path)
+    assert isinstance(policy.features_extractor, StripCNN)
+    obs = np.random.default_rng(0).uniform(0, 1, (40, 96)).astype(np.float32)
+    want = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(policy.predict(obs, deterministic=True)[0], want)
+    assert np.unique(want, axis=0).shape[0] > 20
+    pursuer = LearnedPursuer(path)
+    assert pursuer.observation_kind == "strip" and pursuer.strip.width == 32
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"class": "NatureCNN"}, "allow-list"),
+        ({"channels": [4, 8, 8, 8, 8]}, "channels"),
+        ({"channels": [4, 1000]}, r"channels\[1\]"),
+        ({"features_dim": 10**6}, "features_dim"),
+        ({"width": 64}, "strip of"),
+        ({"stride": 3}, "unknown keys"),
+    ],
+)
+def test_the_loader_refuses_a_strip_cnn_it_should_not_build(tmp_path, change, match) -> None:
+    model, meta = _strip_cnn_model()
+    path = tmp_path / "cnn"
+    saved = export_policy(model, path, meta)
+    saved["policy"]["kwargs"]["features_extractor"].update(change)
+    save_metadata(path, saved)
+    with pytest.raises(ValueError, match=match):
+        model_io.load_policy(path)

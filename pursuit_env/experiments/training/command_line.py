@@ -17,7 +17,7 @@ from pursuit_env.experiments.arguments import (
     positive_int,
     prepare_output,
 )
-from pursuit_env.experiments.training.config import ALGOS, SYMMETRIES, VEC_ENV_KINDS, TrainConfig
+from pursuit_env.experiments.training.config import ALGOS, FEATURES, SYMMETRIES, VEC_ENV_KINDS, TrainConfig
 from pursuit_env.experiments.training.evaluation import _signed
 from pursuit_env.experiments.training.trainer import TrainResult
 from pursuit_env.params import GameParams
@@ -166,6 +166,13 @@ def add_observation_arguments(p: argparse.ArgumentParser) -> None:
         "centres (default 0)",
     )
     p.add_argument(
+        "--features",
+        choices=FEATURES,
+        default="mlp",
+        help="the network's input stage: 'cnn' puts a circular 1D CNN (policies.strip_cnn) before the MLP of a strip "
+        "pursuer (PPO, A2C); default mlp",
+    )
+    p.add_argument(
         "--strip-width", type=positive_int, default=DEFAULT_STRIP_WIDTH, help="pixels of the one-row strip camera"
     )
     p.add_argument(
@@ -220,6 +227,7 @@ def config_from_args(args: argparse.Namespace, role: str, opponent: str, start_p
         ent_coef=getattr(args, "ent_coef", None),
         normalize_reward=getattr(args, "normalize_reward", False),
         target_kl=getattr(args, "target_kl", None),
+        features=getattr(args, "features", "mlp"),
     )
 
 

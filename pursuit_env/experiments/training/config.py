@@ -18,6 +18,7 @@ from pursuit_env.params import GameParams
 from pursuit_env.sensing import SENSING_PRESETS
 
 ALGOS = ("ppo", "sac", "td3", "a2c")
+FEATURES = ("mlp", "cnn")
 VEC_ENV_KINDS = ("auto", "native", "subproc", "dummy")
 
 
@@ -83,6 +84,7 @@ class TrainConfig:
     # "auto_X"); None keeps SB3's default
     normalize_reward: bool = False  # train on rewards scaled by a running std of the discounted return
     target_kl: float | None = None  # PPO: stop an update's epochs once the approximate KL exceeds 1.5 x this
+    features: str = "mlp"  # "cnn": the strip pursuer's circular 1D CNN (policies.strip_cnn) before the MLP
     eval_opponent: str | None = None  # the evaluation's opponent (default: the training opponent)
 
     def __post_init__(self) -> None:
@@ -124,6 +126,13 @@ class TrainConfig:
         check_symmetry(self.symmetry)
         self._check_observation()
         self._check_ent_coef()
+        if self.features not in FEATURES:
+            raise ValueError(f"features must be one of {FEATURES}, got {self.features!r}")
+        if self.features == "cnn" and (self.pursuer_obs != "strip" or self.algo not in ("ppo", "a2c")):
+            raise ValueError(
+                "features 'cnn' is the strip pursuer's (pursuer_obs='strip') with PPO or A2C, "
+                f"not pursuer_obs={self.pursuer_obs!r} with {self.algo}"
+            )
         if self.target_kl is not None:
             if self.algo != "ppo":
                 raise ValueError(f"target_kl is PPO's, not {self.algo}'s")
@@ -201,4 +210,4 @@ class TrainConfig:
         return Path(self.out) / "model"
 
 
-__all__ = ["ALGOS", "SYMMETRIES", "VEC_ENV_KINDS", "TrainConfig"]
+__all__ = ["ALGOS", "FEATURES", "SYMMETRIES", "VEC_ENV_KINDS", "TrainConfig"]

@@ -85,6 +85,7 @@ def base_metadata(cfg: TrainConfig) -> dict[str, Any]:
         "ent_coef": cfg.ent_coef,
         "normalize_reward": cfg.normalize_reward,
         "target_kl": cfg.target_kl,
+        "features": cfg.features,
         "total_timesteps": cfg.total_timesteps,
         "versions": {
             "pursuit_env": pursuit_env.__version__,
@@ -118,6 +119,12 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
 
     arch = list(cfg.net_arch)
     extra: dict[str, Any] = {} if cfg.ent_coef is None else {"ent_coef": cfg.ent_coef}
+    policy_kwargs: dict[str, Any] = {"net_arch": arch}
+    if cfg.features == "cnn":
+        from policies.strip_cnn import DEFAULT_STRIP_CNN, StripCNN
+
+        policy_kwargs["features_extractor_class"] = StripCNN
+        policy_kwargs["features_extractor_kwargs"] = {"width": cfg.strip.width, **DEFAULT_STRIP_CNN}
     common: dict[str, Any] = dict(
         gamma=cfg.gamma,
         learning_rate=cfg.learning_rate,
@@ -135,12 +142,12 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
             n_steps=n_steps,
             batch_size=batch,
             target_kl=cfg.target_kl,
-            policy_kwargs={"net_arch": arch},
+            policy_kwargs=policy_kwargs,
             **extra,
             **common,
         )
     if cfg.algo == "a2c":
-        return sb3.A2C("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **extra, **common)
+        return sb3.A2C("MlpPolicy", venv, policy_kwargs=policy_kwargs, **extra, **common)
     off = dict(learning_starts=min(1000, cfg.total_timesteps // 10), buffer_size=200_000, **common)
     if cfg.algo == "sac":
         return sb3.SAC("MlpPolicy", venv, policy_kwargs={"net_arch": arch}, **extra, **off)
