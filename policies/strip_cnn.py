@@ -1,8 +1,8 @@
 """A small 1D CNN over the one-row strip image (`pursuit_env.cameras.strip`): the pixel pursuer's features.
 
-The strip is a circle of pixels, so the convolutions pad circularly: a marker's pattern looks the same to the
-network wherever its bearing puts it, which an MLP on the flat pixels has to learn pixel position by pixel
-position. Input: the strip observation (3 W,) float32, BGR pixel by pixel; it is read as 3 channels of W pixels,
+The strip is a circle of pixels, so the convolutions pad circularly: they respond to a marker's pattern the same
+way wherever its bearing puts it (up to their stride), which an MLP on the flat pixels has to learn pixel position
+by pixel position. Input: the strip observation (3 W,) float32, BGR pixel by pixel; it is read as 3 channels of W pixels,
 then ``channels`` conv layers (kernel 5, stride 2 from the second on, ReLU), flattened, and one linear layer to
 ``features_dim`` (ReLU). `policies.model_io` rebuilds it from the metadata's ``features_extractor`` section (it is
 the one extractor besides SB3's Flatten on the safe loader's allow-list).

@@ -136,14 +136,15 @@ def add_common_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--l", type=positive_float, default=d.l, help="capture distance l (m)")
 
 
-def add_symmetry_argument(p: argparse.ArgumentParser) -> None:
-    """--symmetry: the pursuer's mirror fold (`policies.symmetry`; train-pursuer only)."""
+def add_symmetry_argument(p: argparse.ArgumentParser, default: str = "none") -> None:
+    """--symmetry: the pursuer's mirror fold (`policies.symmetry`; train-pursuer and self-play)."""
     p.add_argument(
         "--symmetry",
         choices=SYMMETRIES,
-        default="none",
+        default=default,
         help="fold the observed state by the law's mirror symmetries and unfold the wheel speeds: 'front-back' "
-        "(y -> |y|, wheels negated for y < 0) or 'mirror' (also x -> |x|, wheels swapped for x < 0); default none",
+        "(y -> |y|, wheels negated for y < 0) or 'mirror' (also x -> |x|, wheels swapped for x < 0); "
+        f"default {default}",
     )
 
 

@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.experiments.arguments import add_overwrite, command_parser, positive_int, prepare_output
-from pursuit_env.experiments.training.config import SYMMETRIES, TrainConfig
+from pursuit_env.experiments.training.command_line import add_symmetry_argument
+from pursuit_env.experiments.training.config import TrainConfig
 from pursuit_env.experiments.training.evaluation import evaluate, summarize
 from pursuit_env.experiments.training.opponents import build_evader, build_pursuer
 from pursuit_env.experiments.training.starts import evaluation_starts
@@ -177,12 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--n-envs", type=positive_int, default=8, help="games of the native vector env")
     parser.add_argument("--eval-starts", type=positive_int, default=20, help="held-out starts of every measurement")
     parser.add_argument("--seed", type=int, default=0, help="seed of every run")
-    parser.add_argument(
-        "--symmetry",
-        choices=SYMMETRIES,
-        default="mirror",
-        help="the pursuers' mirror fold (policies.symmetry; default mirror, the recipe of docs/learned.md)",
-    )
+    add_symmetry_argument(parser, default="mirror")  # the pursuers' fold: the recipe of docs/learned.md
     parser.add_argument("--out", default="runs/self-play", help="output folder: round-k/{evader,pursuer}, self_play.*")
     add_overwrite(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
