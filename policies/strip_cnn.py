@@ -2,8 +2,8 @@
 
 The strip is a circle of pixels, so the convolutions pad circularly: they respond to a marker's pattern the same
 way wherever its bearing puts it (up to their stride), which an MLP on the flat pixels has to learn pixel position
-by pixel position. Input: the strip observation (3 W,) float32, BGR pixel by pixel; it is read as 3 channels of W pixels,
-then ``channels`` conv layers (kernel 5, stride 2 from the second on, ReLU), flattened, and one linear layer to
+by pixel position. Input: the strip observation (3 W,) float32, BGR pixel by pixel, read as 3 channels of W
+pixels; then ``channels`` conv layers (kernel 5, stride 2 from the second on, ReLU), flattened, and one linear layer to
 ``features_dim`` (ReLU). `policies.model_io` rebuilds it from the metadata's ``features_extractor`` section (it is
 the one extractor besides SB3's Flatten on the safe loader's allow-list).
 """
