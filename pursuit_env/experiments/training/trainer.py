@@ -158,13 +158,16 @@ def make_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None) -> Any:
 
 def warm_start(model: Any, path: str, meta: dict[str, Any]) -> None:
     """Copy the weights of the safe export at ``path`` into ``model``'s policy (loads no code: `load_policy`);
-    the role, algorithm, network and observation layout must be the run's."""
+    the role, algorithm, network (its input stage, ``features``, included), observation layout and fold must be
+    the run's."""
     from policies.model_io import load_metadata, load_policy
 
     init = load_metadata(path)
-    for key in ("role", "algo", "observation", "net_arch", "symmetry"):
-        if init.get(key) != meta.get(key):
-            raise ValueError(f"init_model {path}: its {key} {init.get(key)!r} is not this run's {meta.get(key)!r}")
+    defaults = {"symmetry": "none", "features": "mlp"}  # what models from before those keys were trained with
+    for key in ("role", "algo", "observation", "net_arch", "symmetry", "features"):
+        theirs, ours = init.get(key, defaults.get(key)), meta.get(key, defaults.get(key))
+        if theirs != ours:
+            raise ValueError(f"init_model {path}: its {key} {theirs!r} is not this run's {ours!r}")
     state = load_policy(path, init).state_dict()
     model.policy.load_state_dict(state, strict=True)
 
