@@ -32,7 +32,7 @@ from pursuit_env.params import GameParams
 from pursuit_env.vision.candidates import CandidateTracker, MarkerCandidates
 from pursuit_env.vision.detection import MarkerTracker
 from pursuit_env.vision.pattern_consensus import INLIER_GATE, TRACK_ALLOWANCE
-from pursuit_env.vision.pattern_geometry import _residuals_and_jacobian, marker_bearings
+from pursuit_env.vision.pattern_geometry import bearing_jacobian, marker_bearings
 from pursuit_env.vision.trifocal import TrifocalEstimator
 
 MAX_LATENCY_FRAMES = 10
@@ -429,9 +429,9 @@ class TrackingMixin:
         markers = est.markers_xy
         if len(seen) != len(markers) or np.count_nonzero(seen) < est.min_points:
             return None
-        _, J = _residuals_and_jacobian(state, markers[seen], np.zeros(int(np.count_nonzero(seen))))
+        J = bearing_jacobian(state, markers[seen])
         H = J.T @ J
-        if not np.isfinite(H).all() or np.linalg.cond(H) > 1e12:
+        if not np.isfinite(H).all() or _ill_conditioned(H):
             return None
         return self._sigma_b**2 * np.linalg.inv(H)[:2, :2]
 
@@ -503,6 +503,18 @@ class TrackingMixin:
                 px, py = self.filter.position
                 Q = odometry_process_noise(u1, u2, self.dt, self.params.b, th, px - xp, py - yp, rel_var)
                 self.filter.add_position_noise(Q)
+
+
+def _ill_conditioned(H: np.ndarray) -> bool:
+    """``np.linalg.cond(H) > 1e12`` for a finite Gram matrix H = J^T J (3, 3). The SVD is skipped where
+    trace^3 / (4 det), which bounds a positive semi-definite matrix's condition number (lambda_max <= trace,
+    lambda_min >= 4 det / trace^2), is below 1e10: rounding moves neither that far."""
+    (a, b, c), (d, e, f), (g, h, i) = H.tolist()
+    trace = a + e + i
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if det > 0.0 and trace**3 < 4e10 * det:
+        return False
+    return bool(np.linalg.cond(H) > 1e12)
 
 
 def _gained_to_odometry(

@@ -249,6 +249,10 @@ class BodySurface:
         # (a) a face the marker lies on turned towards the camera
         thresh = 0.0 if min_cos == 0.0 else min_cos * np.linalg.norm(D, axis=-1)[..., None, None]
         facing = np.any(self._on_face & (nd > thresh), axis=(-2, -1))
+        if len(self.solids) == 1:
+            # one convex solid: (b) never blocks a facing marker. Its face's slack is <= 0 (|dist| <= tol) and
+            # its nd > thresh >= 0, so upper <= slack / nd <= 0 <= max(lower, 0), in floating point too
+            return facing
         # (b) the segment p + s (c - p), s in [0, 1], against each shrunken solid: s * nd <= slack on every face
         slack = np.broadcast_to(self._slack, nd.shape)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -399,20 +399,21 @@ def _undistort_radius(rd: np.ndarray, k1: float, k2: float, fold: float) -> np.n
         reach = np.full(rd.shape, np.inf)
     lo = np.zeros(rd.shape)
     r = np.clip(rd, lo, hi)
-    for _ in range(_NEWTON_STEPS):
-        s = r * r
-        g = r * (1.0 + s * (k1 + k2 * s)) - rd
-        lo = np.where(g < 0.0, r, lo)
-        hi = np.where(g > 0.0, r, hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    beyond = ~(rd < reach)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(_NEWTON_STEPS):
+            s = r * r
+            g = r * (1.0 + s * (k1 + k2 * s)) - rd
+            lo = np.where(g < 0.0, r, lo)
+            hi = np.where(g > 0.0, r, hi)
             step = g / (1.0 + s * (3.0 * k1 + 5.0 * k2 * s))
-        new = r - step
-        bad = ~((new >= lo) & (new <= hi))  # outside the bracket (or NaN): bisect
-        new = np.where(bad, 0.5 * (lo + hi), new)
-        done = (np.abs(new - r) <= 1e-15 * np.maximum(r, 1.0)) | ~(rd < reach)
-        r = new
-        if done.all():
-            break
+            new = r - step
+            inside = (new >= lo) & (new <= hi)  # else outside the bracket (or NaN): bisect
+            new = np.where(inside, new, 0.5 * (lo + hi))
+            done = (np.abs(new - r) <= 1e-15 * np.maximum(r, 1.0)) | beyond
+            r = new
+            if done.all():
+                break
     return np.where(rd < reach, r, np.nan)
 
 

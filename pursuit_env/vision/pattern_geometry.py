@@ -37,15 +37,28 @@ def marker_bearings(state: NDArray[np.float64], markers_xy: NDArray[np.float64])
     return np.arctan2(X, Y)
 
 
+def _jacobian_at(
+    X: NDArray[np.float64], Y: NDArray[np.float64], c: float, s: float, mxy: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Jacobian (N, 3) of the bearings in (x, y, psi), from `_marker_positions`' (X, Y, cos psi, sin psi)."""
+    d2 = X * X + Y * Y
+    dX, dY = Y / d2, -X / d2  # d t / d X, d t / d Y
+    dpsi = dX * (mxy[:, 0] * c - mxy[:, 1] * s) + dY * (mxy[:, 0] * s + mxy[:, 1] * c)
+    return np.column_stack((dX, dY, dpsi))
+
+
+def bearing_jacobian(state: NDArray[np.float64], mxy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Jacobian (N, 3) in (x, y, psi) of the bearings of markers at body top-view points (N, 2) (`marker_bearings`)."""
+    X, Y, c, s = _marker_positions(state, mxy)
+    return _jacobian_at(X, Y, c, s, mxy)
+
+
 def _residuals_and_jacobian(
     state: NDArray[np.float64], mxy: NDArray[np.float64], t: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     X, Y, c, s = _marker_positions(state, mxy)
-    d2 = X * X + Y * Y
     res = np.angle(np.exp(1j * (np.arctan2(X, Y) - t)))  # wrapped to (-pi, pi]
-    dX, dY = Y / d2, -X / d2  # d t / d X, d t / d Y
-    dpsi = dX * (mxy[:, 0] * c - mxy[:, 1] * s) + dY * (mxy[:, 0] * s + mxy[:, 1] * c)
-    return res, np.column_stack((dX, dY, dpsi))
+    return res, _jacobian_at(X, Y, c, s, mxy)
 
 
 def fit_pose(
