@@ -48,11 +48,12 @@ GYMNASIUM_IDS = {
     ),
     f"{NAMESPACE}/Evader-v1": dict(
         entry_point=f"{_HERE}:make_evader_env",
-        kwargs={"pursuer": "visual-conventional", **SENSING_WORLD},
+        kwargs={"pursuer": "visual-conventional:robust", **SENSING_WORLD},
     ),
 }
 """Gymnasium ids: v0, the evader vs FeedbackPursuer, the pursuer (state / image / bearings obs) vs RandomEvader;
-v1, the evader (with its body's turn rate) vs the visual pursuer in the realistic world. The vector entry point
+v1, the evader (with its body's turn rate) vs the robust visual pursuer (`VisualPursuer(preset="robust")`, the
+pursuer built for it) in the realistic world. The vector entry point
 of PursuerBearings-v0 computes the bearings from exact projections (`envs.bearings`), the single env from its
 rendered and detected frames."""
 

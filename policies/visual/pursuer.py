@@ -44,6 +44,16 @@ DEFAULT_BOUNDARY_LAYER = 0.3
 """Half-width of the law's boundary layer about the universal surface, in units of ``bearing_std`` (one
 marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader games measured best (docs/visual.md)."""
 
+ROBUST_HYSTERESIS = 0.02
+"""The robust preset's hysteresis band about R_S's edges off the universal surface, in units of l: R_S counts
+as widened by it while the pursuer drives straight and narrowed by it while it rotates (`feedback_control`'s
+``straight_margin``; docs/sensing_adversaries.md, "Hysteresis on Region I's edge")."""
+
+ROBUST_BEARING_LAYER = 3.0
+"""The robust preset's boundary layer about the universal surface, in standard deviations of the filter's bearing of
+the evader (``bearing_layer``): where the estimate is uncertain (long range, one face of markers) the law stops
+steering on its noise (docs/sensing_adversaries.md, "The boundary layer from the filter's bearing")."""
+
 PAPER_PIPELINE: dict[str, Any] = {
     "estimator": "svd",
     "normalize": False,
@@ -59,12 +69,16 @@ ROBUST_PIPELINE: dict[str, Any] = {
     "estimator": "pattern",
     "filter": realistic_filter_config(),
     "latency_frames": "auto",
+    "hysteresis": ROBUST_HYSTERESIS,
+    "bearing_layer": ROBUST_BEARING_LAYER,
 }
 """``VisualPursuer(preset="robust")``, the pursuer built for the realistic sensing (issue 15): the pattern pose fit
 from whichever markers are seen, with candidates per colour and a consensus over identities that rejects
 distractors (`pursuit_env.vision.pattern_pose.robust_pattern_fit`); the Kalman filter with the odometry's drift
 and slip bias and the fit's own covariance (`realistic_filter_config`); each frame fused at its capture time,
-the latency read off the frame's timestamp (docs/filter.md, docs/realistic.md)."""
+the latency read off the frame's timestamp (docs/filter.md, docs/realistic.md); a hysteresis band about
+R_S's edges (``ROBUST_HYSTERESIS``) and a boundary layer about the universal surface as wide as the filter's bearing
+uncertainty (``ROBUST_BEARING_LAYER``)."""
 
 PIPELINE_PRESETS: dict[str, dict[str, Any]] = {"paper": PAPER_PIPELINE, "robust": ROBUST_PIPELINE}
 
@@ -105,6 +119,13 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             time; the law acts on the filter's prediction to now (docs/filter.md; 1 for the realistic sensing).
             ``"auto"``: read off each frame's capture time (`VisualObservation.frame_time`, the camera's
             timestamp), up to ``MAX_LATENCY_FRAMES``.
+        hysteresis: half-width of a hysteresis band about R_S's edges off the universal surface, in units of
+            l (0: off): R_S counts as widened by it while the law's last command drove straight and narrowed by
+            it while it rotated, so that an estimate a few millimetres across Region I's edge does not flip the
+            law (`feedback_control`'s ``straight_margin``).
+        bearing_layer: the boundary layer about the universal surface widened to this many standard deviations
+            of the filter's bearing of the evader (its position std across the line of sight over the range)
+            where that is wider than ``boundary_layer``'s (0: off).
     """
 
     observation_kind = "visual"
@@ -128,6 +149,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         normalize: bool = True,
         preset: str | None = None,
         latency_frames: int | str = 0,
+        hysteresis: float = 0.0,
+        bearing_layer: float = 0.0,
     ) -> None:
         if preset is not None:
             if preset not in PIPELINE_PRESETS:
@@ -142,6 +165,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 "filter": filter,
                 "boundary_layer": boundary_layer,
                 "latency_frames": latency_frames,
+                "hysteresis": hysteresis,
+                "bearing_layer": bearing_layer,
             }
             defaults = {
                 "estimator": "constrained-linear",
@@ -150,6 +175,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 "filter": FilterConfig(),
                 "boundary_layer": DEFAULT_BOUNDARY_LAYER,
                 "latency_frames": 0,
+                "hysteresis": 0.0,
+                "bearing_layer": 0.0,
             }
             clash = sorted(k for k in fixed if given[k] != defaults[k] and given[k] != fixed[k])
             if clash:
@@ -160,7 +187,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             chosen = {**given, **fixed}
             estimator, normalize, aux_frames = chosen["estimator"], chosen["normalize"], chosen["aux_frames"]
             filter, boundary_layer = chosen["filter"], chosen["boundary_layer"]  # noqa: A001
-            latency_frames = chosen["latency_frames"]
+            latency_frames, hysteresis = chosen["latency_frames"], chosen["hysteresis"]
+            bearing_layer = chosen["bearing_layer"]
         self.preset = preset
         self.auto_latency = latency_frames == "auto"
         if self.auto_latency:
@@ -196,6 +224,16 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         if filter is not None and not isinstance(filter, FilterConfig):
             raise ValueError(f"VisualPursuer: filter must be a FilterConfig or None, got {filter!r}")
         self.filter_config = filter
+        if isinstance(hysteresis, bool) or not isinstance(hysteresis, (int, float)) or not (
+            math.isfinite(hysteresis) and hysteresis >= 0
+        ):
+            raise ValueError(f"VisualPursuer: hysteresis must be a finite number >= 0, got {hysteresis!r}")
+        self.hysteresis = float(hysteresis)
+        if isinstance(bearing_layer, bool) or not isinstance(bearing_layer, (int, float)) or not (
+            math.isfinite(bearing_layer) and bearing_layer >= 0
+        ):
+            raise ValueError(f"VisualPursuer: bearing_layer must be a finite number >= 0, got {bearing_layer!r}")
+        self.bearing_layer = float(bearing_layer)
         self.conventional = isinstance(self.camera, PinholeCamera)
         self.self_calibrate = isinstance(intrinsics, str)
         self.calibration: RefinedCalibration | None = None
@@ -266,6 +304,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             self.filter.reset()
         self.pose = (0.0, 0.0, math.pi / 2)  # odometry: the pursuer's own frame
         self._last_seen: tuple[float, float] | None = None  # odometry-frame position of the last estimate
+        self._driving_straight = False  # the law's last command: the hysteresis band's side
         self._log: dict[str, list] = {k: [] for k in ("raw", "state", "status", "n_visible", "E", "u")}
 
     def receive_initialization(self, views: InitializationViews) -> None:
@@ -324,7 +363,30 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         sign = 1.0
         if y == 0.0:
             sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
-        return feedback_control(x, y, self.params, self.dt, sign, self._boundary_layer_rad)
+        band = self.hysteresis * self.params.l
+        margin = band if self._driving_straight else -band
+        u = feedback_control(x, y, self.params, self.dt, sign, self._layer(x, y), margin)
+        self._driving_straight = u[0] == u[1]
+        return u
+
+    def _layer(self, x: float, y: float) -> float:
+        """The boundary layer about the universal surface (rad): ``boundary_layer`` marker bearing stds, or
+        ``bearing_layer`` stds of the filter's bearing of the evader (its position std across the line of
+        sight over the range) where that is wider."""
+        layer = self._boundary_layer_rad
+        f = self.filter
+        if self.bearing_layer == 0.0 or f is None or not f.initialized:
+            return layer
+        r = math.hypot(x, y)
+        if r == 0.0:
+            return layer
+        th = self.pose[2]
+        s, c = math.sin(th), math.cos(th)
+        tx, ty = y / r, -x / r  # across the line of sight, reduced frame
+        ox, oy = tx * s + ty * c, -tx * c + ty * s  # the same vector in the odometry frame
+        a11, a12, a21, a22 = f._A
+        var = ox * (a11 * ox + a12 * oy) + oy * (a21 * ox + a22 * oy)
+        return max(layer, self.bearing_layer * math.sqrt(max(var, 0.0)) / r)
 
     def _rotate_towards(self, q: tuple[float, float] | None) -> tuple[float, float]:
         """Rotate in place at Vp/b towards the side where the evader was last seen (left if never)."""

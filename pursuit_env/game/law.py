@@ -48,8 +48,38 @@ def feedback_wheel_speeds(
     return twist_to_wheel_speeds(nu, omega, params.b)
 
 
+_PROBE_DIRECTIONS = tuple((math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8))
+
+
+def _probe_is_straight(x: float, y: float, params: GameParams) -> bool:
+    """A probe of the hysteresis band counts as R_S if it is in R_S or captured (inside the circle the law's
+    command no longer matters); a probe across the dispersal surface y = 0 never does (the law drives the
+    other way there)."""
+    return y > 0.0 and partition.classify_state(x, y, params) != partition.REGION_ROTATE
+
+
+def straight_region_with_margin(x: float, y: float, params: GameParams, margin: float) -> bool:
+    """Whether the state (x, y) is in R_S widened (``margin`` > 0) or narrowed (``margin`` < 0) by |margin|:
+    R_S within |margin| of the state (dilation), or all of the disc of radius |margin| in R_S (erosion), on the
+    state's side of y = 0; eight probes on the circle of radius |margin| (a boundary closer than
+    |margin| cos(pi/8) is always seen). ``margin`` 0 is `partition.classify_state`'s R_S (capture included)."""
+    ax, ay = abs(x), abs(y)
+    inside = partition.classify_state(ax, ay, params) != partition.REGION_ROTATE
+    if margin == 0.0 or inside == (margin > 0.0):
+        return inside  # dilation keeps R_S, erosion keeps R_R
+    m = abs(margin)
+    probes = (_probe_is_straight(abs(ax + m * cx), ay + m * cy, params) for cx, cy in _PROBE_DIRECTIONS)
+    return any(probes) if margin > 0.0 else all(probes)
+
+
 def feedback_control(
-    x: float, y: float, params: GameParams, dt: float, dispersal_sign: float = 1.0, boundary_layer: float = 0.0
+    x: float,
+    y: float,
+    params: GameParams,
+    dt: float,
+    dispersal_sign: float = 1.0,
+    boundary_layer: float = 0.0,
+    straight_margin: float = 0.0,
 ) -> tuple[float, float]:
     """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers).
 
@@ -60,6 +90,14 @@ def feedback_control(
     centres the evader to within its error e puts the true state on either side of the US at random, the
     optimal evader runs to whichever side that is, and each change of side costs the pursuer a rotation of
     about 2e; with it the evader stays on one side for a one-off cost of about (dV/dphi) * boundary_layer.
+
+    ``straight_margin`` (m, default 0: Theorem 1's R_S) widens (> 0) or narrows (< 0) R_S off the universal
+    surface by that distance (``straight_region_with_margin``): a hysteresis band for a law fed estimates, which
+    passes +band while it drives straight and -band while it rotates. Region I's edge from C(S) to the focal
+    point is a barrier where V jumps (docs/value.md) and along which optimal play can run; a certainty-
+    equivalent law flips between rotation and driving on every few millimetres of error there: a step of
+    rotation just inside lets the evader cross (the jump), a step of driving just outside costs ~0.04 s
+    (tests/game/test_law.py; docs/sensing_adversaries.md, "Hysteresis on Region I's edge").
     """
     sx = -1.0 if x < 0 else 1.0
     sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
@@ -69,7 +107,11 @@ def feedback_control(
         if needed <= boundary_layer:
             return sy * vp, sy * vp
         needed -= boundary_layer
-    elif partition.classify_state(x, y, params) != partition.REGION_ROTATE:
+    elif (
+        straight_region_with_margin(x, y, params, straight_margin)
+        if straight_margin
+        else partition.classify_state(x, y, params) != partition.REGION_ROTATE
+    ):
         return sy * vp, sy * vp
     turn = needed / dt if needed < params.omega_max * dt else params.omega_max
     nu = sy * (vp - b * turn)

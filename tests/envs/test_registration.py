@@ -74,6 +74,7 @@ def test_the_v1_ids_are_the_sensing_world_and_v0_is_kept() -> None:
     v1 = gym.make("PursuitEvasion/Evader-v1").unwrapped
     assert v1.action_space.shape == (3,) and v1.observation_space.shape == (11,)
     assert v1.world.sensing.name == "realistic" and v1.pursuer.__class__.__name__ == "VisualPursuer"
+    assert v1.pursuer.preset == "robust"  # the realistic world's default pursuer is the one built for it
     v0 = gym.make("PursuitEvasion/Evader-v0").unwrapped
     assert v0.action_space.shape == (2,) and v0.world.sensing.name == "ideal"
     par = pettingzoo.make("parallel", PARALLEL_V1_ID)
@@ -84,8 +85,9 @@ def test_the_v1_ids_are_the_sensing_world_and_v0_is_kept() -> None:
 
 def test_evader_v1_resets_and_plays_when_the_initialization_views_show_too_few_markers() -> None:
     """Seed 12: the realistic world's initialization views show 3 markers common to I1 and I2 (occlusion), fewer
-    than the trifocal tensor needs. The visual pursuer then plays on bearings; reset and step do not raise."""
-    env = gym.make("PursuitEvasion/Evader-v1")
+    than the trifocal tensor needs. The (trifocal) visual pursuer then plays on bearings; reset and step do not
+    raise."""
+    env = gym.make("PursuitEvasion/Evader-v1", pursuer="visual-conventional")
     env.reset(seed=12)
     assert "at least 4 markers" in env.unwrapped.pursuer.initialization_failure
     env.action_space.seed(0)

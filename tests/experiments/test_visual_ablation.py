@@ -13,9 +13,11 @@ def _config(vp: VisualPursuer) -> tuple:
 def test_each_step_adds_one_thing_from_the_paper_to_the_default() -> None:
     configs = [_config(VisualPursuer("conventional", **kw)) for _, kw in va.STEPS]
     assert configs[0] == ("svd", False, 1, False, 0.0)  # Algorithm 1 as printed
-    assert configs[-2] == _config(VisualPursuer("conventional"))  # the project's default
-    assert configs[-1] == ("pattern", *configs[-2][1:])  # ... with the pattern estimator
-    for before, after in zip(configs, configs[1:], strict=False):
+    assert configs[-3] == _config(VisualPursuer("conventional"))  # the project's default
+    assert configs[-2] == ("pattern", *configs[-3][1:])  # ... with the pattern estimator
+    robust = VisualPursuer("conventional", **va.STEPS[-1][1])
+    assert robust.preset == "robust" and robust.estimator_name == "pattern"  # ... and the realistic world's care
+    for before, after in zip(configs[:-1], configs[1:-1], strict=False):
         changed = [k for k, (a, b) in enumerate(zip(before, after, strict=True)) if a != b]
         # the structured estimator replaces the SVD and its normalization flag stops mattering: one step
         assert len(changed) == 1 or (changed == [0, 1] and after[0] == "constrained-linear")

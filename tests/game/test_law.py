@@ -6,7 +6,7 @@ import pytest
 from pursuit_env import GameParams
 from pursuit_env.game import kinematics as kin
 from pursuit_env.game import partition
-from pursuit_env.game.law import feedback_control, feedback_wheel_speeds
+from pursuit_env.game.law import feedback_control, feedback_wheel_speeds, straight_region_with_margin
 
 
 def test_scalar_law_equals_the_vectorized_law():
@@ -53,3 +53,71 @@ def test_boundary_layer_drives_straight_inside_and_falls_short_outside():
         assert feedback_control(*q, p, dt, boundary_layer=band) == feedback_control(*q, p, dt)
     # far off the axis it rotates at full rate either way (the band only delays the last step)
     assert feedback_control(2.0, 2.0, p, dt, boundary_layer=band) == feedback_control(2.0, 2.0, p, dt)
+
+
+def _barrier_point_and_normal(p: GameParams, frac: float) -> tuple[np.ndarray, np.ndarray]:
+    """A point of Region I's edge s = S (the segment from C(S) towards the focal point F = (0, y_c), cut at
+    the switching time, partition's module docstring) at ``frac`` of its length, and its outward unit normal."""
+    c = p.l * np.array([np.sin(p.S), np.cos(p.S)])
+    f = np.array([0.0, p.y_c])
+    tau_s = float(partition.switching_retro_time(p.S, p))
+    end = partition.straight_path_point(p.S, tau_s, p)
+    assert abs((end - c)[0] * (f - c)[1] - (end - c)[1] * (f - c)[0]) < 1e-12  # the edge points at F
+    along = (end - c) / np.linalg.norm(end - c)
+    normal = np.array([along[1], -along[0]]) if along[1] > 0 else np.array([-along[1], along[0]])
+    normal = normal if normal[0] > 0 else -normal  # away from the axis: out of Region I
+    return c + frac * (end - c), normal
+
+
+def test_the_hysteresis_band_widens_and_narrows_r_s_by_its_margin():
+    p, m = GameParams(), 0.01
+    q0, n = _barrier_point_and_normal(p, 0.5)
+    assert straight_region_with_margin(*(q0 - 1e-4 * n), p, 0.0)  # the edge derived from the geometry
+    assert not straight_region_with_margin(*(q0 + 1e-4 * n), p, 0.0)
+    for d in (0.002, 0.005, 0.009):
+        inside, outside = q0 - d * n, q0 + d * n
+        assert straight_region_with_margin(*outside, p, m)  # widened: R_S within m
+        assert not straight_region_with_margin(*inside, p, -m)  # narrowed: the edge within m
+        assert feedback_control(*outside, p, 0.01, straight_margin=m) == (1.0, 1.0)
+        assert feedback_control(*inside, p, 0.01, straight_margin=-m) == feedback_control(*outside, p, 0.01)
+    for d in (0.011, 0.02):  # beyond the band: Theorem 1's regions
+        assert not straight_region_with_margin(*(q0 + d * n), p, m)
+        assert straight_region_with_margin(*(q0 - d * n), p, -m)
+    # a probe across the dispersal surface never counts: behind, the law drives the other way
+    assert not straight_region_with_margin(3.0, 0.004, p, m)
+    # the mirrored quadrants see the same band
+    for sx, sy in ((-1, 1), (1, -1), (-1, -1)):
+        out = (sx * (q0 + 0.005 * n)[0], sy * (q0 + 0.005 * n)[1])
+        assert feedback_control(*out, p, 0.01, straight_margin=m) == (sy * 1.0, sy * 1.0)
+
+
+def test_a_zero_margin_is_theorem_1_and_a_margin_never_touches_the_universal_surface():
+    p = GameParams()
+    q = np.random.default_rng(1).uniform(-4, 4, (500, 2))
+    for x, y in q:
+        assert feedback_control(x, y, p, 0.01, straight_margin=0.0) == feedback_control(x, y, p, 0.01)
+        if abs(y) >= p.y_c:  # beyond y_c the boundary layer's branch decides, whatever the margin
+            assert feedback_control(x, y, p, 0.01, 1.0, 1e-3, 0.05) == feedback_control(x, y, p, 0.01, 1.0, 1e-3)
+
+
+def test_across_region_one_edge_the_value_jumps_and_a_wrong_step_costs_on_either_side():
+    """Why the robust pursuer needs the band: V jumps across the barrier s = S; one step of rotation just inside
+    lets the evader cross it (the jump's cost), one step of driving straight just outside costs ~0.04 s, so
+    neither a bias to one side nor Theorem 1 on an estimate is free: fewer flips are what help."""
+    from pursuit_env.game.value import game_value
+
+    p, dt = GameParams(), 0.01
+    q0, n = _barrier_point_and_normal(p, 0.5)
+    inside, outside = q0 - 0.002 * n, q0 + 0.002 * n
+    assert float(game_value(*outside, p)) - float(game_value(*inside, p)) > 0.3
+    heading = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    ve = p.v_evader * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+
+    def after(q: np.ndarray, u: tuple[float, float]) -> float:  # the evader's best one-step reply
+        nxt = q + dt * (kin.reduced_dynamics(q, np.array(u), ve, p))
+        return float(game_value(nxt[:, 0], nxt[:, 1], p).max())
+
+    loss_inside = after(inside, (1.0, -1.0)) - after(inside, (1.0, 1.0))  # rotating in Region I
+    loss_outside = after(outside, (1.0, 1.0)) - after(outside, (1.0, -1.0))  # driving straight in R_R
+    assert loss_outside > 0.02
+    assert loss_inside > 0.5 * (float(game_value(*outside, p)) - float(game_value(*inside, p)))

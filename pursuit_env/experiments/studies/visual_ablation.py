@@ -11,7 +11,10 @@ Steps (each adds one thing to the one above it; `VisualPursuer` arguments):
 5. + the Kalman filter on the pursuer's odometry;
 6. + the boundary layer about the universal surface: the project's default pursuer;
 7. the pose fitted to whichever markers are seen, given the pattern (``estimator="pattern"``), in place of the
-   trifocal tensor: no auxiliary views needed, so it survives self-occlusion.
+   trifocal tensor: no auxiliary views needed, so it survives self-occlusion;
+8. + the robustness built for the realistic world (``preset="robust"``: distractor rejection by a consensus over
+   identities, the drift- and slip-aware filter with the fit's covariance, latency from the frames' timestamps,
+   the hysteresis about R_S's edges and the bearing-uncertainty boundary layer; docs/sensing_adversaries.md).
 
 Worlds: the "paper" sensing (exact point projections), the "ideal" one with the league's reference 0.5 px noise,
 and the "realistic" one; both cameras; the optimal and the unpredictable evader; the paper's Sec. 6.2 / 6.3
@@ -41,6 +44,7 @@ STEPS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("+ filter", {"estimator": "constrained-linear", "aux_frames": 400, "boundary_layer": 0.0}),
     ("+ boundary layer (default pursuer)", {}),
     ("+ pattern estimator", {"estimator": "pattern"}),
+    ("+ robustness (robust pursuer)", {"preset": "robust"}),
 )
 """The ablation's pursuers, as `VisualPursuer` keyword arguments."""
 WORLDS = ("paper", "ideal + 0.5 px", "realistic")

@@ -8,6 +8,7 @@ import pytest
 
 from policies.evaders import OptimalEvader
 from policies.visual import ROBUST_PIPELINE, FilterConfig, VisualPursuer, realistic_filter_config
+from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS
 from pursuit_env.envs.simulate import simulate
 from pursuit_env.game.value import game_value
 from pursuit_env.sensing import Sensing
@@ -62,3 +63,55 @@ def test_the_robust_pursuer_captures_in_the_realistic_world(camera: str) -> None
     ep = simulate(VisualPursuer(camera, preset="robust"), OptimalEvader(), start, sensing="realistic", seed=0,
                   max_time=10.0)
     assert ep.captured and ep.capture_time <= 1.08 * float(game_value(*start))
+
+
+def test_the_robust_preset_keeps_a_hysteresis_band_about_region_one_edge() -> None:
+    from pursuit_env import GameParams
+    from pursuit_env.game.law import straight_region_with_margin
+
+    p = VisualPursuer("conventional", preset="robust")
+    assert p.hysteresis == ROBUST_HYSTERESIS > 0 and VisualPursuer("conventional").hysteresis == 0.0
+    with pytest.raises(ValueError, match="hysteresis must be a finite number >= 0"):
+        VisualPursuer("conventional", hysteresis=-0.01)
+    with pytest.raises(ValueError, match=r"\['hysteresis'\]"):
+        VisualPursuer("conventional", preset="robust", hysteresis=0.5)
+    params = GameParams()
+    p.reset(params, np.random.default_rng(0), 0.01)
+    p.initialize_standalone()  # Algorithm 1's initialization with the pursuer's own sensor
+    # a state 5 mm outside Region I's edge (R_R for Theorem 1) and one 5 mm inside (R_S)
+    out, inside = (0.6832, 0.8344), (0.6707, 0.8272)
+    assert not straight_region_with_margin(*out, params, 0.0) and straight_region_with_margin(*inside, params, 0.0)
+    p._driving_straight = True
+    assert p._law(out) == (1.0, 1.0)  # still driving: R_S is within the band
+    assert p._driving_straight
+    p._driving_straight = False
+    assert p._law(inside) == (1.0, -1.0)  # still rotating: the edge is within the band
+    assert p._law((0.55, 0.95)) == (1.0, 1.0)  # deep in Region I it drives, and from then on the band widens R_S
+    assert p._driving_straight and p._law(out) == (1.0, 1.0)
+
+
+def test_the_boundary_layer_widens_to_the_filters_bearing_uncertainty() -> None:
+    import math
+
+    from pursuit_env import GameParams
+
+    p = VisualPursuer("omnidirectional", preset="robust")
+    assert p.bearing_layer == ROBUST_BEARING_LAYER > 0 and VisualPursuer("omnidirectional").bearing_layer == 0.0
+    with pytest.raises(ValueError, match="bearing_layer must be a finite number >= 0"):
+        VisualPursuer("omnidirectional", bearing_layer=math.inf)
+    p.reset(GameParams(), np.random.default_rng(0), 0.01)
+    p.initialize_standalone()
+    base = p._boundary_layer_rad
+    assert p._layer(0.01, 4.0) == base  # no filter yet: the marker-noise layer
+    p.pose = (0.3, -0.2, 1.1)  # any odometry pose: the covariance is turned into the line of sight's frame
+    q = (0.6, 4.0)
+    r = math.hypot(*q)
+    sigma_along, sigma_across = 0.3, 0.04
+    # the filter's covariance, diagonal along / across the line of sight, in the odometry frame
+    los = p._to_odometry((q[0] / r, q[1] / r), (0.0, 0.0, p.pose[2]))
+    across = p._to_odometry((q[1] / r, -q[0] / r), (0.0, 0.0, p.pose[2]))
+    cov = sigma_along**2 * np.outer(los, los) + sigma_across**2 * np.outer(across, across)
+    p.filter.start(p._to_odometry(q), tuple(cov.ravel()), 0.5)
+    assert p._layer(*q) == pytest.approx(ROBUST_BEARING_LAYER * sigma_across / r, rel=1e-9)
+    p.filter.start(p._to_odometry(q), (1e-12, 0.0, 0.0, 1e-12), 0.5)
+    assert p._layer(*q) == base  # a sharp estimate: the marker-noise layer again
