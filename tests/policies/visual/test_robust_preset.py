@@ -115,3 +115,23 @@ def test_the_boundary_layer_widens_to_the_filters_bearing_uncertainty() -> None:
     assert p._layer(*q) == pytest.approx(ROBUST_BEARING_LAYER * sigma_across / r, rel=1e-9)
     p.filter.start(p._to_odometry(q), (1e-12, 0.0, 0.0, 1e-12), 0.5)
     assert p._layer(*q) == base  # a sharp estimate: the marker-noise layer again
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("evader", ["optimal", "body-turner"])
+def test_the_robust_pursuer_no_longer_circles_on_region_one_barrier(evader: str) -> None:
+    """The 4-start realistic league's start (0.553, 1.092): the optimal path runs down Region I's barrier, where
+    the certainty-equivalent law flipped on mm of error and circled for 4.4 s against body-turner (the law:
+    1.04 s). With the hysteresis band the robust pursuer is within 5 % of the value of the law's time."""
+    from policies.pursuers import FeedbackPursuer
+    from policies.registry import make_evader
+    from pursuit_env.experiments.league import league_starts, start_cone
+
+    start = tuple(float(v) for v in league_starts(4, 0, half_angle=start_cone("visual-conventional:robust"))[3])
+    assert np.allclose(start, (0.553, 1.092), atol=5e-4)
+    times = []
+    for pursuer in (FeedbackPursuer(), VisualPursuer("conventional", preset="robust")):
+        ep = simulate(pursuer, make_evader(evader), start, sensing="realistic", seed=3000, max_time=15.0)
+        assert ep.captured
+        times.append(ep.capture_time)
+    assert times[1] <= times[0] + 0.05 * float(game_value(*start))
