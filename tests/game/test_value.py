@@ -251,7 +251,8 @@ def test_value_bounds_property(params, r_over_l, phi):
     # trivial bound (r - l)/(Vp + Ve) follows.
     r = r_over_l * params.l
     v = float(game_value(r * np.sin(phi), r * np.cos(phi), params, method="exact"))
-    assert v >= (r - params.l) / (params.v_pursuer + params.v_evader)
+    # both to rounding: a start an ulp outside the circle (r = l (1 + 2e-16)) may read as on it, value 0
+    assert v >= (r - params.l) / (params.v_pursuer + params.v_evader) * (1 - 1e-12) - 1e-12 * params.l
     assert v >= (r - params.l) / (params.v_pursuer - params.v_evader) * (1 - 1e-12) - 1e-12 * params.l
 
 
