@@ -215,6 +215,11 @@ class EvaderFilter:
         return self._x[0], self._x[1]
 
     @property
+    def position_covariance(self) -> tuple[float, float, float, float]:
+        """The position block of P, row-major 2x2 (plain floats, for the per-step paths)."""
+        return self._A
+
+    @property
     def x(self) -> np.ndarray:
         """State (p_x, p_y, v_x, v_y)."""
         return np.array(self._x)

@@ -47,12 +47,12 @@ marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader gam
 ROBUST_HYSTERESIS = 0.02
 """The robust preset's hysteresis band about R_S's edges off the universal surface, in units of l: R_S counts
 as widened by it while the pursuer drives straight and narrowed by it while it rotates (`feedback_control`'s
-``straight_margin``; docs/sensing_adversaries.md, "Hysteresis on Region I's edge")."""
+``straight_margin``; docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
 
 ROBUST_BEARING_LAYER = 3.0
 """The robust preset's boundary layer about the universal surface, in standard deviations of the filter's bearing of
 the evader (``bearing_layer``): where the estimate is uncertain (long range, one face of markers) the law stops
-steering on its noise (docs/sensing_adversaries.md, "The boundary layer from the filter's bearing")."""
+steering on its noise (docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
 
 PAPER_PIPELINE: dict[str, Any] = {
     "estimator": "svd",
@@ -384,7 +384,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         s, c = math.sin(th), math.cos(th)
         tx, ty = y / r, -x / r  # across the line of sight, reduced frame
         ox, oy = tx * s + ty * c, -tx * c + ty * s  # the same vector in the odometry frame
-        a11, a12, a21, a22 = f._A
+        a11, a12, a21, a22 = f.position_covariance
         var = ox * (a11 * ox + a12 * oy) + oy * (a21 * ox + a22 * oy)
         return max(layer, self.bearing_layer * math.sqrt(max(var, 0.0)) / r)
 

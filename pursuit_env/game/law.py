@@ -97,7 +97,7 @@ def feedback_control(
     point is a barrier where V jumps (docs/value.md) and along which optimal play can run; a certainty-
     equivalent law flips between rotation and driving on every few millimetres of error there: a step of
     rotation just inside lets the evader cross (the jump), a step of driving just outside costs ~0.04 s
-    (tests/game/test_law.py; docs/sensing_adversaries.md, "Hysteresis on Region I's edge").
+    (tests/game/test_law.py; docs/sensing_adversaries.md, "Theorem 1 fed estimates").
     """
     sx = -1.0 if x < 0 else 1.0
     sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
