@@ -74,6 +74,10 @@ GROUPS: dict[str, tuple[str, dict[str, tuple[str, str]]]] = {
                 f"{EXPERIMENTS}.studies.visual_ablation",
                 "from Algorithm 1 as printed to the default pursuer, under each sensing preset",
             ),
+            "robust-guards": (
+                f"{EXPERIMENTS}.studies.robust_guards",
+                "the robust pursuer's two guards for Theorem 1 on estimates, against the state law",
+            ),
             "pattern-estimator": (
                 f"{EXPERIMENTS}.studies.pattern_estimator",
                 "the pattern estimator vs the trifocal tensor through occlusion and with several targets",

@@ -1,0 +1,153 @@
+"""The robust pursuer's two guards for Theorem 1 on estimates, measured against the state law (issue 15).
+
+Each variant is `VisualPursuer(camera, preset="robust")` with ``hysteresis`` (the band about R_S's edges, units
+of l) and ``bearing_layer`` (the universal surface's layer, in stds of the filter's bearing) set as given; every
+game is compared with `FeedbackPursuer` (Theorem 1 on the true state, the same world) on the same start, evader
+and seed: the excess of the capture time over the law's, as a % of the game value, mean and max over the starts.
+Starts: the league's (``league_starts``; a forward camera's in its view, Theorem 2's premise), or ``--corner``
+starts drawn within 4 cm of (0.553, 1.092), where the optimal path runs down Region I's barrier
+(docs/sensing_adversaries.md, "Theorem 1 fed estimates").
+
+Usage: ``pursuit-env study robust-guards [--starts 10] [--variants 0/0 0/3 0.02/3] [--evaders optimal ...]
+[--cameras conventional omnidirectional] [--corner] [--workers 2]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from pursuit_env.experiments.arguments import command_parser, positive_float, positive_int
+
+CORNER = (0.553, 1.092)
+"""The 4-start realistic league's start that circled on Region I's barrier before the hysteresis band."""
+CORNER_HALF_WIDTH = 0.04
+CAMERA_SPEC = {"conventional": "visual-conventional:robust", "omnidirectional": "visual-omni:robust"}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """The two guards' settings: ``hysteresis`` (l) and ``bearing_layer`` (stds); ``None`` is the state law."""
+
+    hysteresis: float
+    bearing_layer: float
+
+    @property
+    def label(self) -> str:
+        return f"band {self.hysteresis:g} l, layer {self.bearing_layer:g} std"
+
+
+def parse_variant(text: str) -> Variant:
+    """``H/K`` -> Variant(hysteresis=H, bearing_layer=K), both finite and >= 0."""
+    try:
+        h, k = (float(v) for v in text.split("/"))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER (two numbers), got {text!r}") from err
+    if not (math.isfinite(h) and math.isfinite(k) and h >= 0 and k >= 0):
+        raise argparse.ArgumentTypeError(f"both must be finite and >= 0, got {text!r}")
+    return Variant(h, k)
+
+
+@dataclass(frozen=True)
+class Game:
+    camera: str
+    variant: Variant | None
+    evader: str
+    start_index: int
+    start: tuple[float, float]
+    max_time: float
+
+
+def starts_for(camera: str, n: int, seed: int, corner: bool) -> np.ndarray:
+    """The league's starts for ``camera``'s robust pursuer, or ``n`` starts within 4 cm of ``CORNER``."""
+    from pursuit_env.experiments.league import league_starts, start_cone
+
+    if corner:
+        rng = np.random.default_rng(seed)
+        return np.asarray(CORNER) + rng.uniform(-CORNER_HALF_WIDTH, CORNER_HALF_WIDTH, (n, 2))
+    return league_starts(n, seed, half_angle=start_cone(CAMERA_SPEC[camera]))
+
+
+def play(game: Game) -> tuple[Game, float]:
+    """(game, capture time or NaN); the seed is the league's, 1000 x the start's index."""
+    from policies.pursuers import FeedbackPursuer
+    from policies.registry import make_evader
+    from policies.visual import VisualPursuer
+    from pursuit_env.envs.simulate import simulate
+
+    if game.variant is None:
+        pursuer = FeedbackPursuer()
+    else:
+        pursuer = VisualPursuer(game.camera, "pattern", **_robust_without_guards(),
+                                hysteresis=game.variant.hysteresis, bearing_layer=game.variant.bearing_layer)
+    ep = simulate(pursuer, make_evader(game.evader), game.start, seed=1000 * game.start_index,
+                  sensing="realistic", max_time=game.max_time)
+    return game, float(ep.capture_time) if ep.captured else math.nan
+
+
+def _robust_without_guards() -> dict:
+    """The robust preset's arguments other than the estimator and the two guards."""
+    from policies.visual.pursuer import ROBUST_PIPELINE
+
+    return {k: v for k, v in ROBUST_PIPELINE.items() if k not in ("estimator", "hysteresis", "bearing_layer")}
+
+
+def excess_rows(results: list[tuple[Game, float]]) -> list[tuple[str, str, str, int, int, float, float]]:
+    """(camera, evader, variant, games, captured, mean, max excess over the law in % of the value)."""
+    from pursuit_env.game.value import game_value
+
+    law = {(g.camera, g.evader, g.start_index): t for g, t in results if g.variant is None}
+    cells: dict[tuple[str, str, Variant], list[float]] = {}
+    for g, t in results:
+        if g.variant is not None:
+            ref = law[(g.camera, g.evader, g.start_index)]
+            excess = 100.0 * (t - ref) / float(game_value(*g.start))
+            cells.setdefault((g.camera, g.evader, g.variant), []).append(excess)
+    rows = []
+    for (camera, evader, variant), values in cells.items():
+        v = np.asarray(values)
+        ok = np.isfinite(v)
+        mean = float(np.mean(v[ok])) if ok.any() else math.nan
+        top = float(np.max(v[ok])) if ok.any() else math.nan
+        rows.append((camera, evader, variant.label, len(v), int(ok.sum()), mean, top))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = command_parser("pursuit-env study robust-guards", __doc__)
+    ap.add_argument("--starts", type=positive_int, default=10, help="starts per camera")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the starts")
+    ap.add_argument("--variants", type=parse_variant, nargs="+", default=[Variant(0, 0), Variant(0, 3),
+                    Variant(0.02, 3)], help="HYSTERESIS/BEARING_LAYER pairs (the preset: 0.02/3)")
+    ap.add_argument("--evaders", nargs="+", default=["optimal", "unpredictable", "body-turner"], help="evaders")
+    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC))
+    ap.add_argument("--corner", action="store_true", help="starts within 4 cm of (0.553, 1.092), not the league's")
+    ap.add_argument("--max-time", type=positive_float, default=15.0, help="a game's time limit (s)")
+    ap.add_argument("--workers", type=positive_int, default=2, help="processes")
+    args = ap.parse_args(argv)
+    todo = []
+    for camera in args.cameras:
+        points = starts_for(camera, args.starts, args.seed, args.corner)
+        for evader in args.evaders:
+            for i, s in enumerate(points):
+                start = (float(s[0]), float(s[1]))
+                todo += [Game(camera, v, evader, i, start, args.max_time) for v in [None, *args.variants]]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = list(pool.map(play, todo, chunksize=1))
+    where = "within 4 cm of (0.553, 1.092)" if args.corner else "the league's"
+    print(f"{args.starts} starts per camera ({where}, seed {args.seed}), realistic sensing, dt 0.01 s, "
+          f"max_time {args.max_time:g} s, {len(todo)} games; excess of the capture time over the state law's on the "
+          "same start, evader and seed, % of the game value\n")
+    print("| camera | evader | variant | captured | mean excess | max excess |")
+    print("|---|---|---|---:|---:|---:|")
+    for camera, evader, label, n, ok, mean, top in excess_rows(results):
+        print(f"| {camera} | {evader} | {label} | {ok}/{n} | {mean:+.2f} | {top:+.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
