@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", type=parse_variant, nargs="+", default=[Variant(0, 0), Variant(0, 3),
                     Variant(0.02, 3)], help="HYSTERESIS/BEARING_LAYER pairs (the preset: 0.02/3)")
     ap.add_argument("--evaders", nargs="+", default=["optimal", "unpredictable", "body-turner"], help="evaders")
-    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC))
+    ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC), help="cameras")
     ap.add_argument("--corner", action="store_true", help="starts within 4 cm of (0.553, 1.092), not the league's")
     ap.add_argument("--max-time", type=positive_float, default=15.0, help="a game's time limit (s)")
     ap.add_argument("--workers", type=positive_int, default=2, help="processes")
