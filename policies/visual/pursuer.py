@@ -380,10 +380,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         r = math.hypot(x, y)
         if r == 0.0:
             return layer
-        th = self.pose[2]
-        s, c = math.sin(th), math.cos(th)
-        tx, ty = y / r, -x / r  # across the line of sight, reduced frame
-        ox, oy = tx * s + ty * c, -tx * c + ty * s  # the same vector in the odometry frame
+        # the unit vector across the line of sight, turned from the reduced frame into the odometry frame
+        ox, oy = self._to_odometry((y / r, -x / r), (0.0, 0.0, self.pose[2]))
         a11, a12, a21, a22 = f.position_covariance
         var = ox * (a11 * ox + a12 * oy) + oy * (a21 * ox + a22 * oy)
         return max(layer, self.bearing_layer * math.sqrt(max(var, 0.0)) / r)

@@ -31,7 +31,7 @@ CAMERA_SPEC = {"conventional": "visual-conventional:robust", "omnidirectional": 
 
 @dataclass(frozen=True)
 class Variant:
-    """The two guards' settings: ``hysteresis`` (l) and ``bearing_layer`` (stds); ``None`` is the state law."""
+    """The two guards' settings: ``hysteresis`` (l) and ``bearing_layer`` (stds)."""
 
     hysteresis: float
     bearing_layer: float
@@ -55,7 +55,7 @@ def parse_variant(text: str) -> Variant:
 @dataclass(frozen=True)
 class Game:
     camera: str
-    variant: Variant | None
+    variant: Variant | None  # None: the state law, the reference
     evader: str
     start_index: int
     start: tuple[float, float]
@@ -118,11 +118,15 @@ def excess_rows(results: list[tuple[Game, float]]) -> list[tuple[str, str, str, 
 
 
 def main(argv: list[str] | None = None) -> int:
+    from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS
+
+    preset = Variant(ROBUST_HYSTERESIS, ROBUST_BEARING_LAYER)
     ap = command_parser("pursuit-env study robust-guards", __doc__)
     ap.add_argument("--starts", type=positive_int, default=10, help="starts per camera")
     ap.add_argument("--seed", type=int, default=0, help="seed of the starts")
-    ap.add_argument("--variants", type=parse_variant, nargs="+", default=[Variant(0, 0), Variant(0, 3),
-                    Variant(0.02, 3)], help="HYSTERESIS/BEARING_LAYER pairs (the preset: 0.02/3)")
+    ap.add_argument("--variants", type=parse_variant, nargs="+",
+                    default=[Variant(0, 0), Variant(0, preset.bearing_layer), preset],
+                    help=f"HYSTERESIS/BEARING_LAYER pairs (the preset: {preset.hysteresis:g}/{preset.bearing_layer:g})")
     ap.add_argument("--evaders", nargs="+", default=["optimal", "unpredictable", "body-turner"], help="evaders")
     ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC), help="cameras")
     ap.add_argument("--corner", action="store_true", help="starts within 4 cm of (0.553, 1.092), not the league's")
