@@ -27,6 +27,7 @@ from pursuit_env.cameras.render import MAX_RADIUS_PX
 
 HUE_TOLERANCE_FRACTION = 0.3
 """`MarkerDetector.from_pattern`'s hue tolerance as a fraction of the pattern's hue spacing (12 / 40)."""
+_GRAY_IMPLIED_VALUE = 5  # cv2's grey of (B, G, R) is >= 1 once max(B, G, R) >= 5 (its smallest weight, B's: 0.114)
 _GATE_FACTOR = 1.3  # gate radius = 1.3 * effective radius + 1.5 px: a disc's anti-aliased rim, a blob's tail
 
 
@@ -139,11 +140,25 @@ def _detect_region(
     """Centroids (K, 2) (NaN where absent) and summed V (K,) of the markers inside [x0, x1) x [y0, y1)."""
     K = detector.n_markers
     roi = image[y0:y1, x0:x1]
-    nz = cv2.findNonZero(cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
-    if nz is None:
-        return np.full((K, 2), np.nan), np.zeros(K)
-    xy = nz.reshape(-1, 2)
-    hsv = cv2.cvtColor(roi[xy[:, 1], xy[:, 0]][:, None], cv2.COLOR_BGR2HSV_FULL)[:, 0]
+    if detector.min_value >= _GRAY_IMPLIED_VALUE:
+        # The saturation / value gates on the whole region first (cv2), as `candidates._candidate_region` does:
+        # on a textured background the per-pixel path then sees only the coloured pixels (a full realistic frame
+        # 15 -> 0.7 ms), on black it costs about the same. The same pixels in the same (row-major) order as the
+        # non-zero-grey path below, which a max channel >= 5 implies.
+        hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
+        nz = cv2.findNonZero(
+            cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255))
+        )
+        if nz is None:
+            return np.full((K, 2), np.nan), np.zeros(K)
+        xy = nz.reshape(-1, 2)
+        hsv = hsv_roi.reshape(-1, 3).take(xy[:, 1] * (x1 - x0) + xy[:, 0], axis=0)
+    else:
+        nz = cv2.findNonZero(cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
+        if nz is None:
+            return np.full((K, 2), np.nan), np.zeros(K)
+        xy = nz.reshape(-1, 2)
+        hsv = cv2.cvtColor(roi[xy[:, 1], xy[:, 0]][:, None], cv2.COLOR_BGR2HSV_FULL)[:, 0]
     label = detector.class_lut[hsv[:, 0], hsv[:, 1]]
     keep = np.flatnonzero((label >= 0) & (hsv[:, 2] >= detector.min_value))
     if keep.size == 0:

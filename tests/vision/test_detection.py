@@ -155,3 +155,24 @@ def test_detector_from_pattern_matches_default():
     assert det.hue_lut[det.hue_lut >= 0].size < 256  # gaps between the colours reject odd hues
     img = _draw({6: (320.0, 240.0)})
     np.testing.assert_array_equal(detect_markers(img, det), detect_markers(img))
+
+
+def test_gated_search_equals_the_grey_search_on_a_textured_frame(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a realistic frame (texture, distractors, shading) the saturation / value gate on the whole region gives
+    the same centroids and weights, bit for bit, as the non-zero-grey path it replaces (a max channel >= 5 implies
+    a non-zero grey); the frame's full search and a window both."""
+    from pursuit_env.cameras.scene import SceneConfig, SceneRenderer
+    from pursuit_env.vision import detection
+
+    cam = PinholeCamera.default()
+    renderer = SceneRenderer(cam, MarkerPattern(), SceneConfig.realistic(), np.random.default_rng(4))
+    image = renderer.render(np.array([0.0, 0.0, np.pi / 2]), np.array([0.3, 2.2]), 1.2)
+    det = MarkerDetector()
+    regions = [(0, 0, cam.width, cam.height), (200, 120, 460, 360)]
+    gated = [detection._detect_region(image, det, *r) for r in regions]
+    monkeypatch.setattr(detection, "_GRAY_IMPLIED_VALUE", 256)  # every detector takes the grey path
+    grey = [detection._detect_region(image, det, *r) for r in regions]
+    assert np.count_nonzero(np.isfinite(gated[0][0][:, 0])) >= 5  # the frame shows the pattern
+    assert np.count_nonzero(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)) > 0.9 * cam.width * cam.height  # textured
+    for (pa, wa), (pb, wb) in zip(gated, grey, strict=True):
+        assert pa.tobytes() == pb.tobytes() and wa.tobytes() == wb.tobytes()
