@@ -49,6 +49,17 @@ ROBUST_HYSTERESIS = 0.02
 as widened by it while the pursuer drives straight and narrowed by it while it rotates (`feedback_control`'s
 ``straight_margin``; docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
 
+ROBUST_HYSTERESIS_REACH = 0.6
+"""The robust preset's taper of the hysteresis band, in units of l: the band's full width on Region I's barrier
+(the edge s = S, where V jumps), none from this distance of it on (`feedback_control`'s ``margin_reach``): about
+the transition surface far from the barrier, where V is continuous, the band only delays the switches an
+unpredictable evader forces (docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
+
+ROBUST_ACCEL_DENSITY = 0.1
+"""The robust preset's filter process noise q (m^2/s^3, `FilterConfig.accel_density`): the unpredictable evader's
+heading changes (~0.25 m/s every ~0.5 s are q ~ 0.1), which the default 0.03 follows ~0.3 s late; the bearing
+layer, in stds of the same filter, widens with it (docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
+
 ROBUST_BEARING_LAYER = 3.0
 """The robust preset's boundary layer about the universal surface, in standard deviations of the filter's bearing of
 the evader (``bearing_layer``): where the estimate is uncertain (long range, one face of markers) the law stops
@@ -67,18 +78,20 @@ of each frame drives Theorem 1 directly) and no boundary layer about the univers
 
 ROBUST_PIPELINE: dict[str, Any] = {
     "estimator": "pattern",
-    "filter": realistic_filter_config(),
+    "filter": realistic_filter_config(accel_density=ROBUST_ACCEL_DENSITY),
     "latency_frames": "auto",
     "hysteresis": ROBUST_HYSTERESIS,
+    "hysteresis_reach": ROBUST_HYSTERESIS_REACH,
     "bearing_layer": ROBUST_BEARING_LAYER,
 }
 """``VisualPursuer(preset="robust")``, the pursuer built for the realistic sensing (issue 15): the pattern pose fit
 from whichever markers are seen, with candidates per colour and a consensus over identities that rejects
 distractors (`pursuit_env.vision.pattern_pose.robust_pattern_fit`); the Kalman filter with the odometry's drift
-and slip bias and the fit's own covariance (`realistic_filter_config`); each frame fused at its capture time,
-the latency read off the frame's timestamp (docs/filter.md, docs/realistic.md); a hysteresis band about
-R_S's edges (``ROBUST_HYSTERESIS``) and a boundary layer about the universal surface as wide as the filter's bearing
-uncertainty (``ROBUST_BEARING_LAYER``)."""
+and slip bias, the fit's own covariance (`realistic_filter_config`) and the process noise of an unpredictable
+evader (``ROBUST_ACCEL_DENSITY``); each frame fused at its capture time, the latency read off the frame's timestamp
+(docs/filter.md, docs/realistic.md); a hysteresis band about Region I's barrier (``ROBUST_HYSTERESIS``, tapered to
+none at ``ROBUST_HYSTERESIS_REACH``) and a boundary layer about the universal surface as wide as the filter's
+bearing uncertainty (``ROBUST_BEARING_LAYER``)."""
 
 PIPELINE_PRESETS: dict[str, dict[str, Any]] = {"paper": PAPER_PIPELINE, "robust": ROBUST_PIPELINE}
 
@@ -123,6 +136,9 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             l (0: off): R_S counts as widened by it while the law's last command drove straight and narrowed by
             it while it rotated, so that an estimate a few millimetres across Region I's edge does not flip the
             law (`feedback_control`'s ``straight_margin``).
+        hysteresis_reach: taper the band to Region I's barrier, the edge s = S where the value jumps: its full
+            width there, none from this distance (units of l) on (`feedback_control`'s ``margin_reach``); inf
+            (the default): the whole band about all of R_S's edges.
         bearing_layer: the boundary layer about the universal surface widened to this many standard deviations
             of the filter's bearing of the evader (its position std across the line of sight over the range)
             where that is wider than ``boundary_layer``'s (0: off).
@@ -151,6 +167,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         latency_frames: int | str = 0,
         hysteresis: float = 0.0,
         bearing_layer: float = 0.0,
+        hysteresis_reach: float = math.inf,
     ) -> None:
         if preset is not None:
             if preset not in PIPELINE_PRESETS:
@@ -167,6 +184,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 "latency_frames": latency_frames,
                 "hysteresis": hysteresis,
                 "bearing_layer": bearing_layer,
+                "hysteresis_reach": hysteresis_reach,
             }
             defaults = {
                 "estimator": "constrained-linear",
@@ -177,6 +195,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
                 "latency_frames": 0,
                 "hysteresis": 0.0,
                 "bearing_layer": 0.0,
+                "hysteresis_reach": math.inf,
             }
             clash = sorted(k for k in fixed if given[k] != defaults[k] and given[k] != fixed[k])
             if clash:
@@ -188,7 +207,7 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             estimator, normalize, aux_frames = chosen["estimator"], chosen["normalize"], chosen["aux_frames"]
             filter, boundary_layer = chosen["filter"], chosen["boundary_layer"]  # noqa: A001
             latency_frames, hysteresis = chosen["latency_frames"], chosen["hysteresis"]
-            bearing_layer = chosen["bearing_layer"]
+            bearing_layer, hysteresis_reach = chosen["bearing_layer"], chosen["hysteresis_reach"]
         self.preset = preset
         self.auto_latency = latency_frames == "auto"
         if self.auto_latency:
@@ -229,6 +248,13 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
         ):
             raise ValueError(f"VisualPursuer: hysteresis must be a finite number >= 0, got {hysteresis!r}")
         self.hysteresis = float(hysteresis)
+        if isinstance(hysteresis_reach, bool) or not isinstance(hysteresis_reach, (int, float)) or not (
+            hysteresis_reach > 0
+        ):
+            raise ValueError(
+                f"VisualPursuer: hysteresis_reach must be a number > 0 (inf: everywhere), got {hysteresis_reach!r}"
+            )
+        self.hysteresis_reach = float(hysteresis_reach)
         if isinstance(bearing_layer, bool) or not isinstance(bearing_layer, (int, float)) or not (
             math.isfinite(bearing_layer) and bearing_layer >= 0
         ):
@@ -365,7 +391,8 @@ class VisualPursuer(SensorMixin, TrackingMixin, PolicyBase):
             sign = 1.0 if self._law_rng.random() < 0.5 else -1.0
         band = self.hysteresis * self.params.l
         margin = band if self._driving_straight else -band
-        u = feedback_control(x, y, self.params, self.dt, sign, self._layer(x, y), margin)
+        reach = self.hysteresis_reach * self.params.l
+        u = feedback_control(x, y, self.params, self.dt, sign, self._layer(x, y), margin, reach)
         self._driving_straight = u[0] == u[1]
         return u
 

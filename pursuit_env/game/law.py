@@ -72,6 +72,13 @@ def straight_region_with_margin(x: float, y: float, params: GameParams, margin: 
     return any(probes) if margin > 0.0 else all(probes)
 
 
+def _tapered_margin(x: float, y: float, params: GameParams, margin: float, reach: float) -> float:
+    """``margin`` scaled by 1 - d / ``reach`` (0 beyond), d the state's distance to the barrier."""
+    if reach == math.inf:
+        return margin
+    return margin * max(0.0, 1.0 - partition.barrier_distance(x, y, params) / reach)
+
+
 def feedback_control(
     x: float,
     y: float,
@@ -80,6 +87,7 @@ def feedback_control(
     dispersal_sign: float = 1.0,
     boundary_layer: float = 0.0,
     straight_margin: float = 0.0,
+    margin_reach: float = math.inf,
 ) -> tuple[float, float]:
     """``feedback_wheel_speeds`` for one state on plain floats (the per-step path of the pursuers).
 
@@ -97,7 +105,11 @@ def feedback_control(
     point is a barrier where V jumps (docs/value.md) and along which optimal play can run; a certainty-
     equivalent law flips between rotation and driving on every few millimetres of error there: a step of
     rotation just inside lets the evader cross (the jump), a step of driving just outside costs ~0.04 s
-    (tests/game/test_law.py; docs/sensing_adversaries.md, "Theorem 1 fed estimates").
+    (tests/game/test_law.py; docs/sensing_adversaries.md, "Theorem 1 fed estimates"). ``margin_reach`` (m,
+    default inf: the whole band everywhere) tapers the band to the barrier: its full width on the barrier, none
+    at ``margin_reach`` from it and beyond (`partition.barrier_distance`), linearly between, so that the taper
+    adds no switching surface of its own. Away from the barrier R_S's edge is the transition surface, where V is
+    continuous and a late switch only costs.
     """
     sx = -1.0 if x < 0 else 1.0
     sy = dispersal_sign if y == 0 else (-1.0 if y < 0 else 1.0)
@@ -108,8 +120,8 @@ def feedback_control(
             return sy * vp, sy * vp
         needed -= boundary_layer
     elif (
-        straight_region_with_margin(x, y, params, straight_margin)
-        if straight_margin
+        straight_region_with_margin(x, y, params, margin)
+        if straight_margin and (margin := _tapered_margin(x, y, params, straight_margin, margin_reach))
         else partition.classify_state(x, y, params) != partition.REGION_ROTATE
     ):
         return sy * vp, sy * vp

@@ -155,6 +155,24 @@ def classify_state(x: float, y: float, params: GameParams) -> int:
     return REGION_STRAIGHT if tau <= tau_s + 1e-12 else REGION_ROTATE
 
 
+@functools.lru_cache(maxsize=64)
+def _barrier_segment(params: GameParams) -> tuple[float, float, float, float]:
+    """The barrier's endpoints in quadrant 1: the BUP C(S) and the Lemma 1 point (ax, ay, bx, by)."""
+    a, b = straight_path_point(np.array([params.S, params.S]), np.array([0.0, params.barrier_end_retro_time]), params)
+    return float(a[0]), float(a[1]), float(b[0]), float(b[1])
+
+
+def barrier_distance(x: float, y: float, params: GameParams) -> float:
+    """Distance from the state (x, y), folded into quadrant 1, to the barrier: Region I's edge s = S from the BUP
+    C(S) to the Lemma 1 point (Lemma 5, `barrier_surface`), across which the value jumps (docs/value.md). Plain
+    floats, for the per-step law."""
+    ax, ay, bx, by = _barrier_segment(params)
+    px, py = abs(x) - ax, abs(y) - ay
+    dx, dy = bx - ax, by - ay
+    t = min(max((px * dx + py * dy) / (dx * dx + dy * dy), 0.0), 1.0)
+    return math.hypot(px - t * dx, py - t * dy)
+
+
 # --- the paper's own radial form of Theorem 1 (Lemmas 1-3), kept to cross-check and to show Eq. 7's roots ---
 
 

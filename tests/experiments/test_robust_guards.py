@@ -12,20 +12,24 @@ from pursuit_env.experiments.studies import robust_guards as rg
 
 
 def test_a_variant_parses_and_bad_ones_are_refused() -> None:
-    assert rg.parse_variant("0.02/3") == rg.Variant(0.02, 3.0)
-    for bad in ("0.02", "a/3", "-1/3", "0/inf"):
+    assert rg.parse_variant("0.02/3") == rg.Variant(0.02, 3.0, math.inf)
+    assert rg.parse_variant("0.02/3/0.1") == rg.Variant(0.02, 3.0, 0.1)
+    assert "barrier" in rg.parse_variant("0.02/3/0.1").label and "barrier" not in rg.parse_variant("0.02/3").label
+    for bad in ("0.02", "a/3", "-1/3", "0/inf", "0.02/3/0", "0.02/3/-1", "1/2/3/4"):
         with pytest.raises(argparse.ArgumentTypeError):
             rg.parse_variant(bad)
 
 
 def test_the_preset_is_the_variant_with_its_two_guards() -> None:
     from policies.visual import VisualPursuer
-    from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS
+    from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS, ROBUST_HYSTERESIS_REACH
 
     preset = VisualPursuer("conventional", preset="robust")
     variant = VisualPursuer("conventional", "pattern", **rg._robust_without_guards(),
-                            hysteresis=ROBUST_HYSTERESIS, bearing_layer=ROBUST_BEARING_LAYER)
-    for attr in ("estimator_name", "filter_config", "auto_latency", "hysteresis", "bearing_layer", "boundary_layer"):
+                            hysteresis=ROBUST_HYSTERESIS, bearing_layer=ROBUST_BEARING_LAYER,
+                            hysteresis_reach=ROBUST_HYSTERESIS_REACH)
+    for attr in ("estimator_name", "filter_config", "auto_latency", "hysteresis", "bearing_layer", "boundary_layer",
+                 "hysteresis_reach"):
         assert getattr(variant, attr) == getattr(preset, attr)
 
 

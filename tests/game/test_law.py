@@ -121,3 +121,49 @@ def test_across_region_one_edge_the_value_jumps_and_a_wrong_step_costs_on_either
     loss_outside = after(outside, (1.0, 1.0)) - after(outside, (1.0, -1.0))  # driving straight in R_R
     assert loss_outside > 0.02
     assert loss_inside > 0.5 * (float(game_value(*outside, p)) - float(game_value(*inside, p)))
+
+
+def test_barrier_distance_is_the_distance_to_region_one_edge_s_equal_s():
+    """`partition.barrier_distance` against the edge derived from the geometry (C(S) towards F, cut at the
+    switching time): 0 on it, d at d along its normal, the endpoint's distance beyond its ends, every quadrant."""
+    p = GameParams()
+    c = p.l * np.array([np.sin(p.S), np.cos(p.S)])
+    for frac in (0.0, 0.3, 0.7, 1.0):
+        q0, n = _barrier_point_and_normal(p, frac)
+        assert partition.barrier_distance(*q0, p) == pytest.approx(0.0, abs=1e-12)
+        if 0 < frac < 1:
+            for d in (0.003, 0.04):
+                assert partition.barrier_distance(*(q0 + d * n), p) == pytest.approx(d, rel=1e-9)
+                assert partition.barrier_distance(*(q0 - d * n), p) == pytest.approx(d, rel=1e-9)
+    end, _ = _barrier_point_and_normal(p, 1.0)
+    beyond = end + 0.1 * (end - c) / np.linalg.norm(end - c)
+    assert partition.barrier_distance(*beyond, p) == pytest.approx(0.1, rel=1e-9)
+    q, _ = _barrier_point_and_normal(p, 0.4)
+    q = q + np.array([0.01, 0.02])
+    d = partition.barrier_distance(*q, p)
+    for sx, sy in ((-1, 1), (1, -1), (-1, -1)):
+        assert partition.barrier_distance(sx * q[0], sy * q[1], p) == d
+
+
+def test_a_band_with_a_reach_acts_at_the_barrier_and_not_at_the_transition_surface():
+    """``margin_reach`` tapers the hysteresis band to the barrier: a state 5 mm outside the barrier is driven
+    straight by a 1 cm band reaching 5 cm, while a state 5 mm outside the transition surface, 0.37 l from the
+    barrier, gets Theorem 1's rotation (with an unlimited reach the band takes both); the width falls linearly,
+    1 - d / reach: 8 mm out, a reach of 5 cm leaves 8.4 mm of band (straight), one of 2 cm 6 mm (rotate)."""
+    p, m, reach = GameParams(), 0.01, 0.05
+    q0, n = _barrier_point_and_normal(p, 0.5)
+    at_barrier = q0 + 0.005 * n
+    ts = partition.transition_surface(p, 7)[4]  # s between the tributary angle and S
+    at_ts = ts + 0.005 * ts / np.linalg.norm(ts)
+    assert partition.classify_state(*at_barrier, p) == partition.classify_state(*at_ts, p) == partition.REGION_ROTATE
+    assert partition.barrier_distance(*at_ts, p) > 0.3
+    rotate_ts = feedback_control(*at_ts, p, 0.01)
+    assert rotate_ts[0] != rotate_ts[1]
+    assert feedback_control(*at_barrier, p, 0.01, straight_margin=m, margin_reach=reach) == (1.0, 1.0)
+    assert feedback_control(*at_ts, p, 0.01, straight_margin=m, margin_reach=reach) == rotate_ts
+    assert feedback_control(*at_ts, p, 0.01, straight_margin=m) == (1.0, 1.0)
+    eight_out = q0 + 0.008 * n
+    assert feedback_control(*eight_out, p, 0.01, straight_margin=m, margin_reach=0.05) == (1.0, 1.0)
+    assert feedback_control(*eight_out, p, 0.01, straight_margin=m, margin_reach=0.02) == feedback_control(
+        *eight_out, p, 0.01
+    )

@@ -1,14 +1,16 @@
 """The robust pursuer's two guards for Theorem 1 on estimates, measured against the state law (issue 15).
 
 Each variant is `VisualPursuer(camera, preset="robust")` with ``hysteresis`` (the band about R_S's edges, units
-of l) and ``bearing_layer`` (the universal surface's layer, in stds of the filter's bearing) set as given; every
+of l), its taper ``hysteresis_reach`` (full on Region I's barrier, none from that distance of it on; default:
+none, the whole band everywhere) and ``bearing_layer`` (the universal surface's layer, in stds of the filter's
+bearing) set as given; every
 game is compared with `FeedbackPursuer` (Theorem 1 on the true state, the same world) on the same start, evader
 and seed: the excess of the capture time over the law's, as a % of the game value, mean and max over the starts.
 Starts: the league's (``league_starts``; a forward camera's in its view, Theorem 2's premise), or ``--corner``
 starts drawn within 4 cm of (0.553, 1.092), where the optimal path runs down Region I's barrier
 (docs/sensing_adversaries.md, "Theorem 1 fed estimates").
 
-Usage: ``pursuit-env study robust-guards [--starts 10] [--variants 0/0 0/3 0.02/3] [--evaders optimal ...]
+Usage: ``pursuit-env study robust-guards [--starts 10] [--variants 0/0 0/3 0.02/3 0.02/3/0.6] [--evaders optimal ...]
 [--cameras conventional omnidirectional] [--corner] [--workers 2]``
 """
 
@@ -31,25 +33,32 @@ CAMERA_SPEC = {"conventional": "visual-conventional:robust", "omnidirectional": 
 
 @dataclass(frozen=True)
 class Variant:
-    """The two guards' settings: ``hysteresis`` (l) and ``bearing_layer`` (stds)."""
+    """The two guards' settings: ``hysteresis`` (l), ``bearing_layer`` (stds) and the band's taper ``reach`` (l)."""
 
     hysteresis: float
     bearing_layer: float
+    reach: float = math.inf
 
     @property
     def label(self) -> str:
-        return f"band {self.hysteresis:g} l, layer {self.bearing_layer:g} std"
+        where = "" if self.reach == math.inf else f" within {self.reach:g} l of the barrier"
+        return f"band {self.hysteresis:g} l{where}, layer {self.bearing_layer:g} std"
 
 
 def parse_variant(text: str) -> Variant:
-    """``H/K`` -> Variant(hysteresis=H, bearing_layer=K), both finite and >= 0."""
+    """``H/K`` or ``H/K/R`` -> Variant(hysteresis=H, bearing_layer=K, reach=R): H and K finite and >= 0, R > 0
+    (default inf: the band about all of R_S's edges)."""
     try:
-        h, k = (float(v) for v in text.split("/"))
+        values = [float(v) for v in text.split("/")]
     except ValueError as err:
-        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER (two numbers), got {text!r}") from err
-    if not (math.isfinite(h) and math.isfinite(k) and h >= 0 and k >= 0):
-        raise argparse.ArgumentTypeError(f"both must be finite and >= 0, got {text!r}")
-    return Variant(h, k)
+        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER[/REACH] (numbers), got {text!r}") from err
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER[/REACH] (2 or 3 numbers), got {text!r}")
+    h, k = values[:2]
+    reach = values[2] if len(values) == 3 else math.inf
+    if not (math.isfinite(h) and math.isfinite(k) and h >= 0 and k >= 0 and reach > 0):
+        raise argparse.ArgumentTypeError(f"H and K must be finite and >= 0, REACH > 0, got {text!r}")
+    return Variant(h, k, reach)
 
 
 @dataclass(frozen=True)
@@ -83,7 +92,8 @@ def play(game: Game) -> tuple[Game, float]:
         pursuer = FeedbackPursuer()
     else:
         pursuer = VisualPursuer(game.camera, "pattern", **_robust_without_guards(),
-                                hysteresis=game.variant.hysteresis, bearing_layer=game.variant.bearing_layer)
+                                hysteresis=game.variant.hysteresis, bearing_layer=game.variant.bearing_layer,
+                                hysteresis_reach=game.variant.reach)
     ep = simulate(pursuer, make_evader(game.evader), game.start, seed=1000 * game.start_index,
                   sensing="realistic", max_time=game.max_time)
     return game, float(ep.capture_time) if ep.captured else math.nan
@@ -93,7 +103,8 @@ def _robust_without_guards() -> dict:
     """The robust preset's arguments other than the estimator and the two guards."""
     from policies.visual.pursuer import ROBUST_PIPELINE
 
-    return {k: v for k, v in ROBUST_PIPELINE.items() if k not in ("estimator", "hysteresis", "bearing_layer")}
+    return {k: v for k, v in ROBUST_PIPELINE.items() if k not in ("estimator", "hysteresis", "bearing_layer",
+                                                              "hysteresis_reach")}
 
 
 def excess_rows(results: list[tuple[Game, float]]) -> list[tuple[str, str, str, int, int, float, float]]:
@@ -118,15 +129,17 @@ def excess_rows(results: list[tuple[Game, float]]) -> list[tuple[str, str, str, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS
+    from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS, ROBUST_HYSTERESIS_REACH
 
-    preset = Variant(ROBUST_HYSTERESIS, ROBUST_BEARING_LAYER)
+    preset = Variant(ROBUST_HYSTERESIS, ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS_REACH)
     ap = command_parser("pursuit-env study robust-guards", __doc__)
     ap.add_argument("--starts", type=positive_int, default=10, help="starts per camera")
     ap.add_argument("--seed", type=int, default=0, help="seed of the starts")
     ap.add_argument("--variants", type=parse_variant, nargs="+",
-                    default=[Variant(0, 0), Variant(0, preset.bearing_layer), preset],
-                    help=f"HYSTERESIS/BEARING_LAYER pairs (the preset: {preset.hysteresis:g}/{preset.bearing_layer:g})")
+                    default=[Variant(0, 0), Variant(0, preset.bearing_layer),
+                             Variant(preset.hysteresis, preset.bearing_layer), preset],
+                    help="HYSTERESIS/BEARING_LAYER[/REACH] (the preset: "
+                         f"{preset.hysteresis:g}/{preset.bearing_layer:g}/{preset.reach:g})")
     ap.add_argument("--evaders", nargs="+", default=["optimal", "unpredictable", "body-turner"], help="evaders")
     ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC), help="cameras")
     ap.add_argument("--corner", action="store_true", help="starts within 4 cm of (0.553, 1.092), not the league's")

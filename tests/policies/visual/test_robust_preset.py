@@ -8,7 +8,12 @@ import pytest
 
 from policies.evaders import OptimalEvader
 from policies.visual import ROBUST_PIPELINE, FilterConfig, VisualPursuer, realistic_filter_config
-from policies.visual.pursuer import ROBUST_BEARING_LAYER, ROBUST_HYSTERESIS
+from policies.visual.pursuer import (
+    ROBUST_ACCEL_DENSITY,
+    ROBUST_BEARING_LAYER,
+    ROBUST_HYSTERESIS,
+    ROBUST_HYSTERESIS_REACH,
+)
 from pursuit_env.envs.simulate import simulate
 from pursuit_env.game.value import game_value
 from pursuit_env.sensing import Sensing
@@ -16,7 +21,8 @@ from pursuit_env.sensing import Sensing
 
 def test_the_robust_preset_fixes_its_pipeline_and_refuses_a_clash() -> None:
     p = VisualPursuer("conventional", preset="robust")
-    assert p.estimator_name == "pattern" and p.filter_config == realistic_filter_config() and p.auto_latency
+    expected_filter = realistic_filter_config(accel_density=ROBUST_ACCEL_DENSITY)
+    assert p.estimator_name == "pattern" and p.filter_config == expected_filter and p.auto_latency
     assert ROBUST_PIPELINE["latency_frames"] == "auto"
     with pytest.raises(ValueError, match=r"preset='robust' fixes .*\['estimator'\]"):
         VisualPursuer("conventional", preset="robust", estimator="svd")
@@ -75,6 +81,13 @@ def test_the_robust_preset_keeps_a_hysteresis_band_about_region_one_edge() -> No
         VisualPursuer("conventional", hysteresis=-0.01)
     with pytest.raises(ValueError, match=r"\['hysteresis'\]"):
         VisualPursuer("conventional", preset="robust", hysteresis=0.5)
+    assert p.hysteresis_reach == ROBUST_HYSTERESIS_REACH and VisualPursuer("conventional").hysteresis_reach == np.inf
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match="hysteresis_reach must be a number > 0"):
+            VisualPursuer("conventional", hysteresis_reach=bad)
+    with pytest.raises(ValueError, match=r"\['hysteresis_reach'\]"):
+        VisualPursuer("conventional", preset="robust", hysteresis_reach=0.1)
+    assert p.filter_config.accel_density == ROBUST_ACCEL_DENSITY
     params = GameParams()
     p.reset(params, np.random.default_rng(0), 0.01)
     p.initialize_standalone()  # Algorithm 1's initialization with the pursuer's own sensor
