@@ -29,3 +29,15 @@ def test_the_games_cover_every_step_world_camera_and_evader() -> None:
     assert {g.start for g in games if g.camera == "conventional"} >= {va.PAPER_START["conventional"]}
     game, captured, regret = va.play(va.Game(0, "paper", "conventional", "optimal", (1.07, 1.97), 0, 6.0))
     assert captured and abs(regret) < 0.05  # the paper's pipeline where its assumptions hold
+
+
+def test_a_step_plays_alone_with_the_games_it_plays_in_the_whole() -> None:
+    """``--steps``: the games of one step are those of that step in the whole ablation, and its table has that
+    row only."""
+    whole = va.games(1, seed=0, max_time=1.0)
+    last = va.games(1, seed=0, max_time=1.0, steps=[len(va.STEPS) - 1])
+    assert last == [g for g in whole if g.step == len(va.STEPS) - 1]
+    rows = [(g, True, 0.1) for g in last]
+    lines = va.tables(rows)
+    assert sum(line.startswith(f"| {va.STEPS[-1][0]} |") for line in lines) == len(va.CAMERAS)
+    assert not any(line.startswith(f"| {va.STEPS[0][0]} |") for line in lines)

@@ -21,7 +21,10 @@ and the "realistic" one; both cameras; the optimal and the unpredictable evader;
 start of each camera plus ``--starts`` league-style starts in the conventional camera's view. Regret = capture
 time - game value, over captured games.
 
-Usage: ``pursuit-env study visual-ablation [--starts 20] [--seed 0] [--max-time 12] [--workers 2]``
+``--steps`` plays only the steps given (1-8, e.g. ``--steps 8`` to regenerate one row); the games of a step do
+not depend on the others.
+
+Usage: ``pursuit-env study visual-ablation [--starts 20] [--seed 0] [--max-time 12] [--steps 1 .. 8] [--workers 2]``
 """
 
 from __future__ import annotations
@@ -96,14 +99,15 @@ def play(game: Game) -> tuple[Game, bool, float]:
     return game, bool(ep.captured), regret
 
 
-def games(n_starts: int, seed: int, max_time: float) -> list[Game]:
+def games(n_starts: int, seed: int, max_time: float, steps: list[int] | None = None) -> list[Game]:
+    """Every game of the ablation, or of the ``steps`` given (0-based indices into ``STEPS``)."""
     from pursuit_env.experiments.studies.sensing_ablation import starts
 
     league = starts(n_starts, seed) if n_starts else []
     out = []
     for camera in CAMERAS:
         points = [PAPER_START[camera], *league]
-        for step in range(len(STEPS)):
+        for step in range(len(STEPS)) if steps is None else steps:
             for world in WORLDS:
                 for evader in EVADERS:
                     out += [
@@ -127,7 +131,8 @@ def tables(rows: list[tuple[Game, bool, float]]) -> list[str]:
             "| pursuer | " + " | ".join(f"{w}, vs {e}" for w in WORLDS for e in EVADERS) + " |",
             "|---|" + "---:|" * (len(WORLDS) * len(EVADERS)),
         ]
-        for k, (name, _) in enumerate(STEPS):
+        for k in sorted({g.step for g, _, _ in rows}):
+            name = STEPS[k][0]
             cells = [
                 cell([r for r in rows if r[0].camera == camera and r[0].step == k and r[0].world == w
                       and r[0].evader == e])
@@ -144,11 +149,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--starts", type=int, default=20, help="league-style starts in view, besides the paper's")
     ap.add_argument("--seed", type=int, default=0, help="seed of the starts and of every game")
     ap.add_argument("--max-time", type=positive_float, default=12.0, help="a game's time limit (s)")
+    ap.add_argument("--steps", type=int, nargs="+", choices=range(1, len(STEPS) + 1), metavar="STEP",
+                    help=f"play only these steps (1-{len(STEPS)}; default: all)")
     ap.add_argument("--workers", type=positive_int, default=2, help="processes")
     args = ap.parse_args(argv)
     if args.starts < 0:
         ap.error(f"argument --starts: expected a non-negative integer, got {args.starts}")
-    todo = games(args.starts, args.seed, args.max_time)
+    steps = None if args.steps is None else sorted({k - 1 for k in args.steps})
+    todo = games(args.starts, args.seed, args.max_time, steps)
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(play, todo, chunksize=1))
     print(
