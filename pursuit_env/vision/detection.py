@@ -140,11 +140,13 @@ def _detect_region(
     """Centroids (K, 2) (NaN where absent) and summed V (K,) of the markers inside [x0, x1) x [y0, y1)."""
     K = detector.n_markers
     roi = image[y0:y1, x0:x1]
-    if detector.min_value >= _GRAY_IMPLIED_VALUE:
-        # The saturation / value gates on the whole region first (cv2), as `candidates._candidate_region` does:
-        # on a textured background the per-pixel path then sees only the coloured pixels (a full realistic frame
-        # 15 -> 0.7 ms), on black it costs about the same. The same pixels in the same (row-major) order as the
-        # non-zero-grey path below, which a max channel >= 5 implies.
+    h, w = roi.shape[:2]
+    if detector.min_value >= _GRAY_IMPLIED_VALUE and h and w and roi[:: max(h - 1, 1), :: max(w - 1, 1)].any():
+        # A region whose corners are not black (a textured scene): the saturation / value gates on the whole
+        # region first (cv2), as `candidates._candidate_region` does, so the per-pixel path sees only the coloured
+        # pixels (a full realistic frame 15 -> 0.7 ms). The same pixels in the same (row-major) order as the
+        # non-zero-grey path below, which a max channel >= 5 implies; on a black background that path, which
+        # sees only the markers' pixels, is ~10 % faster per frame, so the corners choose.
         hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
         nz = cv2.findNonZero(
             cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255))
