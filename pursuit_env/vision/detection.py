@@ -140,13 +140,12 @@ def _detect_region(
     """Centroids (K, 2) (NaN where absent) and summed V (K,) of the markers inside [x0, x1) x [y0, y1)."""
     K = detector.n_markers
     roi = image[y0:y1, x0:x1]
-    h, w = roi.shape[:2]
-    if detector.min_value >= _GRAY_IMPLIED_VALUE and h and w and roi[:: max(h - 1, 1), :: max(w - 1, 1)].any():
-        # A region whose corners are not black (a textured scene): the saturation / value gates on the whole
-        # region first (cv2), as `candidates._candidate_region` does, so the per-pixel path sees only the coloured
-        # pixels (a full realistic frame 15 -> 0.7 ms). The same pixels in the same (row-major) order as the
-        # non-zero-grey path below, which a max channel >= 5 implies; on a black background that path, which
-        # sees only the markers' pixels, is ~10 % faster per frame, so the corners choose.
+    if detector.min_value >= _GRAY_IMPLIED_VALUE and _mostly_lit(roi):
+        # A textured region (a realistic scene): the saturation / value gates on the whole region first (cv2), as
+        # `candidates._candidate_region` does, so the per-pixel path sees only the coloured pixels (a full
+        # realistic frame 15 -> 0.7 ms). The same pixels in the same (row-major) order as the non-zero-grey path
+        # below, which a max channel >= 5 implies; on a black background that path, which sees only the markers'
+        # pixels, is ~10 % faster per frame, so a sparse sample of the region chooses.
         hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
         nz = cv2.findNonZero(
             cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255))
@@ -200,6 +199,13 @@ def _detect_region(
     out[:, 0] = np.bincount(label, w * x, K) / W1
     out[:, 1] = np.bincount(label, w * y, K) / W1
     return out, np.where(found, W, 0.0)
+
+
+def _mostly_lit(roi: np.ndarray) -> bool:
+    """Whether most pixels of a sparse grid (every 8th row and column) over the region are not black."""
+    sample = roi[::8, ::8]
+    n = sample.shape[0] * sample.shape[1]
+    return n > 0 and 2 * np.count_nonzero(sample.any(axis=2)) > n
 
 
 def _weighted_median(label: np.ndarray, w: np.ndarray, v: np.ndarray, K: int) -> np.ndarray:
