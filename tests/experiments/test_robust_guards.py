@@ -15,7 +15,9 @@ def test_a_variant_parses_and_bad_ones_are_refused() -> None:
     assert rg.parse_variant("0.02/3") == rg.Variant(0.02, 3.0, math.inf)
     assert rg.parse_variant("0.02/3/0.1") == rg.Variant(0.02, 3.0, 0.1)
     assert "barrier" in rg.parse_variant("0.02/3/0.1").label and "barrier" not in rg.parse_variant("0.02/3").label
-    for bad in ("0.02", "a/3", "-1/3", "0/inf", "0.02/3/0", "0.02/3/-1", "1/2/3/4"):
+    assert rg.parse_variant("0.02/3/inf/0.3") == rg.Variant(0.02, 3.0, math.inf, 0.3)
+    assert rg.parse_variant("0.02/3").accel_density is None and "q 0.3" in rg.parse_variant("0/3/inf/0.3").label
+    for bad in ("0.02", "a/3", "-1/3", "0/inf", "0.02/3/0", "0.02/3/-1", "0.02/3/1/0", "0.02/3/1/inf", "1/2/3/4/5"):
         with pytest.raises(argparse.ArgumentTypeError):
             rg.parse_variant(bad)
 
@@ -31,6 +33,18 @@ def test_the_preset_is_the_variant_with_its_two_guards() -> None:
     for attr in ("estimator_name", "filter_config", "auto_latency", "hysteresis", "bearing_layer", "boundary_layer",
                  "hysteresis_reach"):
         assert getattr(variant, attr) == getattr(preset, attr)
+
+
+def test_a_variant_builds_its_pursuer() -> None:
+    from policies.pursuers import FeedbackPursuer
+    from policies.visual.pursuer import ROBUST_PIPELINE
+
+    assert isinstance(rg.pursuer_for("conventional", None), FeedbackPursuer)
+    p = rg.pursuer_for("omnidirectional", rg.parse_variant("0.01/2/0.5/0.3"))
+    assert (p.hysteresis, p.bearing_layer, p.hysteresis_reach) == (0.01, 2.0, 0.5)
+    assert p.filter_config.accel_density == 0.3 and type(p.camera).__name__ == "OmnidirectionalCamera"
+    assert p.filter_config == rg.replace(ROBUST_PIPELINE["filter"], accel_density=0.3)  # the rest: the preset's
+    assert rg.pursuer_for("conventional", rg.parse_variant("0/3")).filter_config == ROBUST_PIPELINE["filter"]
 
 
 def test_corner_starts_lie_about_the_barrier_start_and_league_starts_in_view() -> None:

@@ -19,7 +19,8 @@ from __future__ import annotations
 import argparse
 import math
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -33,32 +34,39 @@ CAMERA_SPEC = {"conventional": "visual-conventional:robust", "omnidirectional": 
 
 @dataclass(frozen=True)
 class Variant:
-    """The two guards' settings: ``hysteresis`` (l), ``bearing_layer`` (stds) and the band's taper ``reach`` (l)."""
+    """The two guards' settings: ``hysteresis`` (l), ``bearing_layer`` (stds), the band's taper ``reach`` (l), and
+    the filter's process noise ``accel_density`` (m^2/s^3; None: the preset's)."""
 
     hysteresis: float
     bearing_layer: float
     reach: float = math.inf
+    accel_density: float | None = None
 
     @property
     def label(self) -> str:
-        where = "" if self.reach == math.inf else f" within {self.reach:g} l of the barrier"
-        return f"band {self.hysteresis:g} l{where}, layer {self.bearing_layer:g} std"
+        where = "" if self.reach == math.inf else f" tapered to none {self.reach:g} l from the barrier"
+        q = "" if self.accel_density is None else f", q {self.accel_density:g}"
+        return f"band {self.hysteresis:g} l{where}, layer {self.bearing_layer:g} std{q}"
 
 
 def parse_variant(text: str) -> Variant:
-    """``H/K`` or ``H/K/R`` -> Variant(hysteresis=H, bearing_layer=K, reach=R): H and K finite and >= 0, R > 0
-    (default inf: the band about all of R_S's edges)."""
+    """``H/K[/R[/Q]]`` -> Variant(hysteresis=H, bearing_layer=K, reach=R, accel_density=Q): H and K finite and
+    >= 0, R > 0 (default inf: the band about all of R_S's edges), Q finite and > 0 (default: the preset's)."""
+    form = "HYSTERESIS/BEARING_LAYER[/REACH[/ACCEL_DENSITY]]"
     try:
         values = [float(v) for v in text.split("/")]
     except ValueError as err:
-        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER[/REACH] (numbers), got {text!r}") from err
-    if len(values) not in (2, 3):
-        raise argparse.ArgumentTypeError(f"expected HYSTERESIS/BEARING_LAYER[/REACH] (2 or 3 numbers), got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {form} (numbers), got {text!r}") from err
+    if not 2 <= len(values) <= 4:
+        raise argparse.ArgumentTypeError(f"expected {form} (2 to 4 numbers), got {text!r}")
     h, k = values[:2]
-    reach = values[2] if len(values) == 3 else math.inf
+    reach = values[2] if len(values) >= 3 else math.inf
+    q = values[3] if len(values) == 4 else None
     if not (math.isfinite(h) and math.isfinite(k) and h >= 0 and k >= 0 and reach > 0):
         raise argparse.ArgumentTypeError(f"H and K must be finite and >= 0, REACH > 0, got {text!r}")
-    return Variant(h, k, reach)
+    if q is not None and not (math.isfinite(q) and q > 0):
+        raise argparse.ArgumentTypeError(f"ACCEL_DENSITY must be finite and > 0, got {text!r}")
+    return Variant(h, k, reach, q)
 
 
 @dataclass(frozen=True)
@@ -81,21 +89,27 @@ def starts_for(camera: str, n: int, seed: int, corner: bool) -> np.ndarray:
     return league_starts(n, seed, half_angle=start_cone(CAMERA_SPEC[camera]))
 
 
+def pursuer_for(camera: str, variant: Variant | None) -> Any:
+    """The state law (``variant`` None) or the robust pursuer with the variant's guards and filter."""
+    from policies.pursuers import FeedbackPursuer
+    from policies.visual import VisualPursuer
+
+    if variant is None:
+        return FeedbackPursuer()
+    options = _robust_without_guards()
+    if variant.accel_density is not None:
+        options["filter"] = replace(options["filter"], accel_density=variant.accel_density)
+    return VisualPursuer(camera, "pattern", **options, hysteresis=variant.hysteresis,
+                         bearing_layer=variant.bearing_layer, hysteresis_reach=variant.reach)
+
+
 def play(game: Game) -> tuple[Game, float]:
     """(game, capture time or NaN); the seed is the league's, 1000 x the start's index."""
-    from policies.pursuers import FeedbackPursuer
     from policies.registry import make_evader
-    from policies.visual import VisualPursuer
     from pursuit_env.envs.simulate import simulate
 
-    if game.variant is None:
-        pursuer = FeedbackPursuer()
-    else:
-        pursuer = VisualPursuer(game.camera, "pattern", **_robust_without_guards(),
-                                hysteresis=game.variant.hysteresis, bearing_layer=game.variant.bearing_layer,
-                                hysteresis_reach=game.variant.reach)
-    ep = simulate(pursuer, make_evader(game.evader), game.start, seed=1000 * game.start_index,
-                  sensing="realistic", max_time=game.max_time)
+    ep = simulate(pursuer_for(game.camera, game.variant), make_evader(game.evader), game.start,
+                  seed=1000 * game.start_index, sensing="realistic", max_time=game.max_time)
     return game, float(ep.capture_time) if ep.captured else math.nan
 
 
@@ -138,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", type=parse_variant, nargs="+",
                     default=[Variant(0, 0), Variant(0, preset.bearing_layer),
                              Variant(preset.hysteresis, preset.bearing_layer), preset],
-                    help="HYSTERESIS/BEARING_LAYER[/REACH] (the preset: "
+                    help="HYSTERESIS/BEARING_LAYER[/REACH[/ACCEL_DENSITY]] (the preset: "
                          f"{preset.hysteresis:g}/{preset.bearing_layer:g}/{preset.reach:g})")
     ap.add_argument("--evaders", nargs="+", default=["optimal", "unpredictable", "body-turner"], help="evaders")
     ap.add_argument("--cameras", nargs="+", choices=sorted(CAMERA_SPEC), default=sorted(CAMERA_SPEC), help="cameras")
