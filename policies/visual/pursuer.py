@@ -47,7 +47,8 @@ marker's bearing noise): ~1 mrad at 0.5 px, what the league's optimal-evader gam
 ROBUST_HYSTERESIS = 0.02
 """The robust preset's hysteresis band about R_S's edges off the universal surface, in units of l: R_S counts
 as widened by it while the pursuer drives straight and narrowed by it while it rotates (`feedback_control`'s
-``straight_margin``; docs/sensing_adversaries.md, "Theorem 1 fed estimates")."""
+``straight_margin``; docs/sensing_adversaries.md, "Theorem 1 fed estimates"); the preset tapers it to Region I's
+barrier (``ROBUST_HYSTERESIS_REACH``)."""
 
 ROBUST_HYSTERESIS_REACH = 0.6
 """The robust preset's taper of the hysteresis band, in units of l: the band's full width on Region I's barrier
