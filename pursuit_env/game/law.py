@@ -74,7 +74,7 @@ def straight_region_with_margin(x: float, y: float, params: GameParams, margin: 
 
 def _tapered_margin(x: float, y: float, params: GameParams, margin: float, reach: float) -> float:
     """``margin`` scaled by 1 - d / ``reach`` (0 beyond), d the state's distance to the barrier."""
-    if reach == math.inf:
+    if margin == 0.0 or reach == math.inf:
         return margin
     return margin * max(0.0, 1.0 - partition.barrier_distance(x, y, params) / reach)
 
@@ -121,7 +121,7 @@ def feedback_control(
         needed -= boundary_layer
     elif (
         straight_region_with_margin(x, y, params, margin)
-        if straight_margin and (margin := _tapered_margin(x, y, params, straight_margin, margin_reach))
+        if (margin := _tapered_margin(x, y, params, straight_margin, margin_reach))
         else partition.classify_state(x, y, params) != partition.REGION_ROTATE
     ):
         return sy * vp, sy * vp

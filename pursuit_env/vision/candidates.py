@@ -19,6 +19,7 @@ from pursuit_env.vision.detection import (
     _check_image,
     _weighted_median,
     check_tracking_options,
+    gated_pixels,
 )
 
 DEFAULT_CANDIDATES_PER_MARKER = 6
@@ -68,15 +69,12 @@ def _candidate_region(
     at the weighted median of its bright pixels), gated at 1.3 effective radii + 1.5 px.
     """
     roi = image[y0:y1, x0:x1]
-    hsv = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
     # The saturation / value gates first, on the whole region (cv2): on a textured background the per-pixel
     # path below then sees only the few coloured pixels (the same pixels as _detect_region's, in the same order).
-    nz = cv2.findNonZero(cv2.inRange(hsv, (0, detector.min_saturation, detector.min_value), (255, 255, 255)))
-    if nz is None:
+    gated = gated_pixels(roi, detector)
+    if gated is None:
         return _no_candidates()
-    xy = nz.reshape(-1, 2)
-    lin = xy[:, 1] * (x1 - x0) + xy[:, 0]  # flat index into the region
-    px = hsv.reshape(-1, 3).take(lin, axis=0)
+    xy, lin, px = gated
     label = detector.hue_lut.take(px[:, 0])
     keep = label >= 0
     if not keep.all():

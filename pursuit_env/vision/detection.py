@@ -146,14 +146,10 @@ def _detect_region(
         # realistic frame 15 -> 0.7 ms). The same pixels in the same (row-major) order as the non-zero-grey path
         # below, which a max channel >= 5 implies; on a black background that path, which sees only the markers'
         # pixels, is ~10 % faster per frame, so a sparse sample of the region chooses.
-        hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
-        nz = cv2.findNonZero(
-            cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255))
-        )
-        if nz is None:
+        gated = gated_pixels(roi, detector)
+        if gated is None:
             return np.full((K, 2), np.nan), np.zeros(K)
-        xy = nz.reshape(-1, 2)
-        hsv = hsv_roi.reshape(-1, 3).take(xy[:, 1] * (x1 - x0) + xy[:, 0], axis=0)
+        xy, _, hsv = gated
     else:
         nz = cv2.findNonZero(cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
         if nz is None:
@@ -199,6 +195,19 @@ def _detect_region(
     out[:, 0] = np.bincount(label, w * x, K) / W1
     out[:, 1] = np.bincount(label, w * y, K) / W1
     return out, np.where(found, W, 0.0)
+
+
+def gated_pixels(roi: np.ndarray, detector: MarkerDetector) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The region's pixels that pass the detector's saturation and value gates, found on the whole region in cv2:
+    their (x, y) (N, 2) in region coordinates, row-major, their flat indices into the region (N,) and their HSV_FULL
+    values (N, 3); None for none."""
+    hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
+    nz = cv2.findNonZero(cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255)))
+    if nz is None:
+        return None
+    xy = nz.reshape(-1, 2)
+    lin = xy[:, 1] * roi.shape[1] + xy[:, 0]
+    return xy, lin, hsv_roi.reshape(-1, 3).take(lin, axis=0)
 
 
 def _mostly_lit(roi: np.ndarray) -> bool:
