@@ -283,12 +283,21 @@ class TrackingMixin:
         ``cands``."""
         est = self.estimator
         t, elevation = self._bearings_elevations(cands.pixels)
-        heights = self.pattern.body_points[:, 2] - self.camera.height_above_ground
+        heights = self._marker_heights()
         visible = self._visible_markers if getattr(self, "_occluding", True) else None
         return est.estimate_candidates(
             cands.marker, t, prior, weight=cands.weight, elevations=elevation, markers_z=heights, visible=visible,
-            biased=~_separated_blobs(cands), track=False,
+            biased=~_separated_blobs(cands), track=False, check=False,
         )
+
+    def _marker_heights(self) -> np.ndarray:
+        """The markers' heights over the camera (K,) (m), cached for the pattern and camera in hand."""
+        cached = getattr(self, "_heights_cache", None)
+        if cached is not None and cached[0] is self.pattern and cached[1] is self.camera:
+            return cached[2]
+        heights = self.pattern.body_points[:, 2] - self.camera.height_above_ground
+        self._heights_cache = (self.pattern, self.camera, heights)
+        return heights
 
     def _visible_markers(self, state: np.ndarray) -> np.ndarray:
         """Markers (K,) the evader's body leaves in view of the camera for a pattern pose (x, y, psi) in the camera
@@ -297,12 +306,12 @@ class TrackingMixin:
         edge-on as seen, against the fitted heading's error, let more distractors in: measured.)"""
         x, y, psi = (float(v) for v in state)
         s, c = math.sin(psi), math.cos(psi)
-        centre = np.array([-x * s + y * c, -x * c - y * s, self.camera.height_above_ground])  # body frame
+        cx, cy = -x * s + y * c, -x * c - y * s  # the camera in the body frame
         faces = self._side_faces()
         if faces is None:  # several solids (copies of the target, the hub): the line of sight matters too
-            return self.pattern.surface.visible_from(centre)
+            return self.pattern.surface.visible_from(np.array([cx, cy, self.camera.height_above_ground]))
         normals, on_face = faces
-        return np.any(on_face & ((centre[:2] - self.pattern.body_points[:, :2]) @ normals.T > 0.0), axis=1)
+        return (on_face & ((np.array((cx, cy)) - self.pattern.body_points[:, :2]) @ normals.T > 0.0)).any(axis=1)
 
     def _side_faces(self) -> tuple[np.ndarray, np.ndarray] | None:
         """For a body of one convex prism (the single target), the outward normals (F, 2) of its side faces and
@@ -431,7 +440,7 @@ class TrackingMixin:
             return None
         J = bearing_jacobian(state, markers[seen])
         H = J.T @ J
-        if not np.isfinite(H).all() or _ill_conditioned(H):
+        if not all(map(math.isfinite, H.flat)) or _ill_conditioned(H):
             return None
         return self._sigma_b**2 * np.linalg.inv(H)[:2, :2]
 
@@ -523,9 +532,15 @@ def _gained_to_odometry(
     """Camera-frame covariance (2, 2) of the estimate q with its radial / lateral stds scaled by the gains,
     rotated to the odometry frame of a pose with heading sin ``s``, cos ``c`` (row-major 2x2)."""
     r = max(math.hypot(q[0], q[1]), 1e-6)
-    u = np.array([q[0], q[1]]) / r
-    n = np.array([-u[1], u[0]])
-    T = range_gain * np.outer(u, u) + bearing_gain * np.outer(n, n)  # L diag(gains) L^T, L = [u n]
+    ux, uy = q[0] / r, q[1] / r  # n = (-uy, ux)
+    # L diag(gains) L^T, L = [u n]
+    txy = range_gain * (ux * uy) + bearing_gain * (-uy * ux)
+    T = np.array(
+        [
+            [range_gain * (ux * ux) + bearing_gain * (uy * uy), txy],
+            [range_gain * (uy * ux) + bearing_gain * (ux * -uy), range_gain * (uy * uy) + bearing_gain * (ux * ux)],
+        ]
+    )
     M = np.array([[s, c], [-c, s]])  # reduced (x right, y forward) -> odometry, as _to_odometry
     R = (M @ T) @ cov @ (M @ T).T
     off = 0.5 * (R[0, 1] + R[1, 0])

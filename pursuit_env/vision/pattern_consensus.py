@@ -21,7 +21,6 @@ from numpy.typing import NDArray
 
 from pursuit_env.vision.pattern_geometry import (
     MIN_POINTS_PATTERN,
-    _marker_positions,
     fit_pose,
 )
 
@@ -121,35 +120,51 @@ def _triples(m: int) -> NDArray[np.intp]:
 
 
 def _gauss_newton(
-    t: NDArray[np.float64], mxy: NDArray[np.float64], start: NDArray[np.float64], iterations: int = 8
+    t: list[float], mxy: NDArray[np.float64], start: NDArray[np.float64], iterations: int = 8
 ) -> NDArray[np.float64]:
-    """`fit_pose`'s least squares from a nearby start (a tracked prior, a minimal-set pose): undamped Gauss-Newton
-    steps with the 3x3 normal equations solved in closed form, a few times cheaper per frame than the damped
-    fit; it hands over to `fit_pose` if a step does not lower the cost."""
+    """`fit_pose`'s least squares on bearings ``t`` (K,) of markers at body points ``mxy`` (K, 2) from a nearby start
+    (a tracked prior, a minimal-set pose): undamped Gauss-Newton steps with the 3x3 normal equations solved in
+    closed form, a few times cheaper per frame than the damped fit; it hands over to `fit_pose` if a step does not
+    lower the cost. The per-marker arithmetic is on Python floats (a handful of markers: numpy's per-call cost
+    would dominate), the same operations in the same order as the array form; the products of the normal
+    equations stay numpy's."""
     x, y, psi = (float(v) for v in start)
-    prev, last = np.array([x, y, psi]), math.inf
+    prev, last = (x, y, psi), math.inf
+    pi, two_pi = math.pi, 2.0 * math.pi
     for _ in range(iterations):
         c, s = math.cos(psi), math.sin(psi)
-        XY = mxy @ np.array([[s, -c], [c, s]])  # marker offsets in the camera frame (as _marker_positions)
-        X, Y = XY[:, 0] + x, XY[:, 1] + y
-        d2 = X * X + Y * Y
-        r = _wrap(np.arctan2(X, Y) - t)
+        XY = (mxy @ np.array([[s, -c], [c, s]])).tolist()  # marker offsets in the camera frame (as _marker_positions)
+        res, j0, j1, j2 = [], [], [], []
+        singular = False
+        for (ox, oy), ti in zip(XY, t, strict=True):
+            X, Y = ox + x, oy + y
+            d2 = X * X + Y * Y
+            res.append((math.atan2(X, Y) - ti + pi) % two_pi - pi)
+            if d2 == 0.0:  # a marker at the camera: no bearing gradient
+                singular = True
+                continue
+            # d t / d (x, y, psi) = (Y, -X, (Y dX/dpsi - X dY/dpsi)) / d2, (dX, dY)/dpsi = (-oy, ox)
+            j0.append(Y / d2)
+            j1.append(-X / d2)
+            j2.append((-Y * oy - X * ox) / d2)
+        r = np.array(res)
         cost = float(r @ r)
         if cost > last:
-            return fit_pose(t, mxy, prev)[0]
-        # d t / d psi = (Y dX/dpsi - X dY/dpsi) / d2, with (dX, dY)/dpsi = (-XY[:, 1] offset, XY[:, 0] offset)
-        J = np.stack((Y, -X, -Y * XY[:, 1] - X * XY[:, 0])) / d2
+            return fit_pose(np.array(t), mxy, np.array(prev))[0]
+        if singular:
+            return fit_pose(np.array(t), mxy, np.array([x, y, psi]))[0]
+        J = np.array((j0, j1, j2))
         (h00, h01, h02), (_, h11, h12), (_, _, h22) = (J @ J.T).tolist()
         g0, g1, g2 = (J @ r).tolist()
         m00, m01, m02 = h11 * h22 - h12 * h12, h02 * h12 - h01 * h22, h01 * h12 - h02 * h11
         det = h00 * m00 + h01 * m01 + h02 * m02
         if not det > 1e-300:  # singular (fewer than 3 independent bearings): the damped fit copes
-            return fit_pose(t, mxy, np.array([x, y, psi]))[0]
+            return fit_pose(np.array(t), mxy, np.array([x, y, psi]))[0]
         m11, m12, m22 = h00 * h22 - h02 * h02, h01 * h02 - h00 * h12, h00 * h11 - h01 * h01
         dx = -(m00 * g0 + m01 * g1 + m02 * g2) / det
         dy = -(m01 * g0 + m11 * g1 + m12 * g2) / det
         dp = -(m02 * g0 + m12 * g1 + m22 * g2) / det
-        prev, last = np.array([x, y, psi]), cost
+        prev, last = (x, y, psi), cost
         x, y, psi = x + dx, y + dy, psi + dp
         if max(abs(dx), abs(dy), abs(dp)) < _GN_TOL:
             break
@@ -175,18 +190,33 @@ class CandidateFit(NamedTuple):
     n_hypotheses: int
 
 
-class _Candidates(NamedTuple):
+class _Candidates:
     """The candidates as the fit sees them: marker (M,), bearing (M,), the marker's body top-view point (M, 2),
-    and optionally its height over the camera (M,) and the candidate's elevation (M,)."""
+    and optionally its height over the camera (M,) and the candidate's elevation (M,); as arrays (the search over
+    hypotheses) and as Python lists (the per-candidate arithmetic of the tracked fit)."""
 
-    mk: NDArray[np.intp]
-    t: NDArray[np.float64]
-    mxy: NDArray[np.float64]
-    mz: NDArray[np.float64] | None
-    elev: NDArray[np.float64] | None
+    __slots__ = ("mk", "t", "mxy", "mz", "elev", "mk_list", "t_list", "xy_list", "mz_list", "elev_list")
+
+    def __init__(
+        self,
+        mk: NDArray[np.intp],
+        t: NDArray[np.float64],
+        mxy: NDArray[np.float64],
+        mz: NDArray[np.float64] | None,
+        elev: NDArray[np.float64] | None,
+    ) -> None:
+        self.mk, self.t, self.mxy, self.mz, self.elev = mk, t, mxy, mz, elev
+        self.mk_list: list[int] = mk.tolist()
+        self.t_list: list[float] = t.tolist()
+        self.xy_list: list[list[float]] = mxy.tolist()
+        self.mz_list: list[float] | None = None if mz is None else mz.tolist()
+        self.elev_list: list[float] | None = None if elev is None else elev.tolist()
 
     def take(self, idx: NDArray[np.intp]) -> _Candidates:
-        return _Candidates(*(None if a is None else a[idx] for a in self))
+        return _Candidates(
+            self.mk[idx], self.t[idx], self.mxy[idx],
+            None if self.mz is None else self.mz[idx], None if self.elev is None else self.elev[idx],
+        )
 
 
 def _elevation_ok(
@@ -200,29 +230,33 @@ def _elevation_ok(
     return np.abs(e - c.elev) < gate + ELEVATION_TOLERANCE * np.abs(e)
 
 
-def _associate(
-    state: NDArray[np.float64], c: _Candidates, gate: float, n_markers: int
-) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+def _associate(state: tuple[float, float, float], c: _Candidates, gate: float) -> tuple[dict[int, int], list[float]]:
     """For each marker, the candidate nearest in bearing to the pose's prediction within ``gate`` (and agreeing
-    in elevation, when known), -1 for none; and every candidate's bearing residual (M,)."""
-    X, Y, _, _ = _marker_positions(state, c.mxy)
-    r = _wrap(np.arctan2(X, Y) - c.t)
-    a = np.abs(r)
-    inside = a < gate
-    elev_ok = _elevation_ok(X, Y, c, gate)
-    if elev_ok is not None:
-        inside &= elev_ok
-    inside = np.flatnonzero(inside)
-    out = np.full(n_markers, -1, dtype=np.intp)
-    if inside.size:
-        mk = c.mk[inside]
-        if np.bincount(mk).max() > 1:  # several candidates of one colour inside the gate: the nearest
-            order = inside[np.lexsort((a[inside], mk))]
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = c.mk[order[1:]] != c.mk[order[:-1]]
-            inside, mk = order[first], c.mk[order[first]]
-        out[mk] = inside
-    return out, r
+    in elevation, when known), as {marker: candidate} (ties: the first candidate); and every candidate's bearing
+    residual (M,). Per candidate on Python floats, the arithmetic of `_marker_positions` and `_elevation_ok`."""
+    x, y, psi = state
+    co, si = math.cos(psi), math.sin(psi)
+    pi, two_pi = math.pi, 2.0 * math.pi
+    X = [x + a * si + b * co for a, b in c.xy_list]
+    Y = [y - a * co + b * si for a, b in c.xy_list]
+    r = [(math.atan2(u, v) - ti + pi) % two_pi - pi for u, v, ti in zip(X, Y, c.t_list, strict=True)]
+    inside = [k for k, rk in enumerate(r) if abs(rk) < gate]
+    if inside and c.elev_list is not None:
+        h = np.hypot(np.array([X[k] for k in inside]), np.array([Y[k] for k in inside])).tolist()
+        mz, elev, tol = c.mz_list, c.elev_list, ELEVATION_TOLERANCE
+        kept = []
+        for k, hk in zip(inside, h, strict=True):
+            e = math.atan2(mz[k], hk)
+            if abs(e - elev[k]) < gate + tol * abs(e):
+                kept.append(k)
+        inside = kept
+    best: dict[int, int] = {}
+    mk = c.mk_list
+    for k in inside:
+        j = best.get(mk[k])
+        if j is None or abs(r[k]) < abs(r[j]):
+            best[mk[k]] = k
+    return best, r
 
 
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]
@@ -236,26 +270,39 @@ def _refine(
     """Associate within ``first_gate``, fit, re-associate within ``gate`` (only the markers ``visible`` leaves in
     view) and refit until the inliers settle: (state, rms of the fitted inliers' bearings, assignment). The
     ``biased`` inliers are left out of the fit while ``min_unbiased`` others remain."""
-    sel, r = _associate(state, c, first_gate, n_markers)
+    pose = (float(state[0]), float(state[1]), float(state[2]))
+    sel, r = _associate(pose, c, first_gate)
+    biased_list = None if biased is None else biased.tolist()
+    idx: list[int] = []
     for _ in range(4):
-        idx = sel[sel >= 0]
-        if idx.size < MIN_POINTS_PATTERN:
-            return state, math.inf, sel
-        if biased is not None:
-            clean = idx[~biased[idx]]
-            if clean.size >= min_unbiased:
+        idx = [sel[m] for m in sorted(sel)]  # the inliers in marker order
+        if len(idx) < MIN_POINTS_PATTERN:
+            return state, math.inf, _assignment(sel, n_markers)
+        if biased_list is not None:
+            clean = [k for k in idx if not biased_list[k]]
+            if len(clean) >= min_unbiased:
                 idx = clean
-        state = _gauss_newton(c.t[idx], c.mxy[idx], state)
-        new, r = _associate(state, c, gate, n_markers)
+        state = _gauss_newton([c.t_list[k] for k in idx], c.mxy[idx], state)
+        pose = (float(state[0]), float(state[1]), float(state[2]))
+        new, r = _associate(pose, c, gate)
         if visible is not None:  # a candidate where the body hides its marker is a distractor
-            new[~visible(state)] = -1
-        if np.array_equal(new, sel):
+            shown = visible(state).tolist()
+            new = {m: k for m, k in new.items() if shown[m]}
+        if new == sel:
             break
         sel = new
-    if np.count_nonzero(sel >= 0) < MIN_POINTS_PATTERN:
-        return state, math.inf, sel
-    ri = r[idx]  # the fitted inliers' residuals at the last state
-    return state, float(math.sqrt(float(ri @ ri) / idx.size)), sel
+    if len(sel) < MIN_POINTS_PATTERN:
+        return state, math.inf, _assignment(sel, n_markers)
+    ri = np.array([r[k] for k in idx])  # the fitted inliers' residuals at the last state
+    return state, float(math.sqrt(float(ri @ ri) / len(idx))), _assignment(sel, n_markers)
+
+
+def _assignment(sel: dict[int, int], n_markers: int) -> NDArray[np.intp]:
+    """The assignment array (N,): each marker's candidate, -1 for none."""
+    out = [-1] * n_markers
+    for m, k in sel.items():
+        out[m] = k
+    return np.array(out, dtype=np.intp)
 
 
 def robust_pattern_fit(
@@ -273,6 +320,7 @@ def robust_pattern_fit(
     track_allowance: float = TRACK_ALLOWANCE,
     min_inliers: int = MIN_INLIERS,
     max_hypotheses: int = MAX_HYPOTHESES,
+    check: bool = True,
 ) -> CandidateFit:
     """The evader's pose from candidate blobs of the markers' colours, with distractors among them (module
     docstring): a RANSAC over identities.
@@ -292,10 +340,48 @@ def robust_pattern_fit(
     With a prior, the candidates within ``INLIER_GATE`` x noise + ``track_allowance`` of the predicted bearings
     are fitted from the prior; if that leaves no consensus (``min_inliers`` markers, or 3 that keep the pose near
     the prior) the search over minimal sets runs, up to ``max_hypotheses`` of them.
+
+    ``check=False`` skips the validation of the inputs (a caller whose candidates come from its own detector,
+    once per frame); bad input then gives undefined results instead of a ValueError.
     """
     mk = np.asarray(marker)
     t = np.asarray(bearings, dtype=float)
     mxy_all = np.asarray(markers_xy, dtype=float)
+    n_markers = len(mxy_all)
+    if biased is not None:
+        biased = np.asarray(biased, dtype=bool)
+    if check:
+        _check_fit_inputs(mk, t, mxy_all, bearing_std, prior, weight, elevations, markers_z, biased,
+                          track_allowance, min_inliers, max_hypotheses)
+    mk = mk.astype(np.intp)
+    if elevations is not None:
+        z = np.asarray(markers_z, dtype=float)
+        cands = _Candidates(mk, t, mxy_all[mk], z[mk], np.asarray(elevations, dtype=float))
+    else:
+        cands = _Candidates(mk, t, mxy_all[mk], None, None)
+    gate = INLIER_GATE * bearing_std
+    none = np.full(n_markers, -1, dtype=np.intp)
+    n_colours = int(np.count_nonzero(np.bincount(mk, minlength=n_markers))) if mk.size else 0
+    if n_colours < MIN_POINTS_PATTERN:
+        reason = f"{n_colours} marker colours seen, the fit needs {MIN_POINTS_PATTERN}"
+        return CandidateFit(np.full(3, np.nan), math.nan, none, 0, False, reason, False, 0)
+    if prior is not None:
+        p = np.asarray(prior, dtype=float)
+        state, rms, sel = _refine(p, cands, gate + track_allowance, gate, n_markers, visible, biased, min_inliers)
+        n_in = int(np.count_nonzero(sel >= 0))
+        near = math.hypot(state[0] - p[0], state[1] - p[1]) <= track_allowance * max(math.hypot(p[0], p[1]), 1.0)
+        if math.isfinite(rms) and (n_in >= min_inliers or n_in == MIN_POINTS_PATTERN and near):
+            return CandidateFit(state, rms, sel, n_in, True, "", False, 0)
+    return _acquire(cands, n_markers, bearing_std, weight, min_inliers, max_hypotheses, prior, visible, biased)
+
+
+def _check_fit_inputs(
+    mk: NDArray[np.intp], t: NDArray[np.float64], mxy_all: NDArray[np.float64], bearing_std: float,
+    prior: NDArray[np.float64] | None, weight: NDArray[np.float64] | None, elevations: NDArray[np.float64] | None,
+    markers_z: NDArray[np.float64] | None, biased: NDArray[np.bool_] | None, track_allowance: float,
+    min_inliers: int, max_hypotheses: int,
+) -> None:
+    """`robust_pattern_fit`'s validation: a ValueError naming the culprit."""
     n_markers = len(mxy_all)
     if mk.ndim != 1 or t.shape != mk.shape or not (mk.size == 0 or np.issubdtype(mk.dtype, np.integer)):
         raise ValueError(f"marker must be integer (M,) and bearings (M,), got {mk.shape} and {t.shape}")
@@ -315,38 +401,20 @@ def robust_pattern_fit(
         raise ValueError(f"track_allowance must be a non-negative number, got {track_allowance!r}")
     if weight is not None and np.shape(weight) != mk.shape:
         raise ValueError(f"weight must have shape {mk.shape}, got {np.shape(weight)}")
-    if biased is not None:
-        biased = np.asarray(biased, dtype=bool)
-        if biased.shape != mk.shape:
-            raise ValueError(f"biased must have shape {mk.shape}, got {biased.shape}")
+    if biased is not None and biased.shape != mk.shape:
+        raise ValueError(f"biased must have shape {mk.shape}, got {biased.shape}")
     if (elevations is None) != (markers_z is None):
         raise ValueError("elevations and markers_z go together: give both or neither")
-    mk = mk.astype(np.intp)
     if elevations is not None:
         elev = np.asarray(elevations, dtype=float)
         z = np.asarray(markers_z, dtype=float)
         if elev.shape != mk.shape or z.shape != (n_markers,) or not np.all(np.isfinite(elev)):
             raise ValueError(f"elevations must be finite {mk.shape} and markers_z ({n_markers},), "
                              f"got {elev.shape} and {z.shape}")
-        cands = _Candidates(mk, t, mxy_all[mk], z[mk], elev)
-    else:
-        cands = _Candidates(mk, t, mxy_all[mk], None, None)
-    gate = INLIER_GATE * bearing_std
-    none = np.full(n_markers, -1, dtype=np.intp)
-    n_colours = int(np.count_nonzero(np.bincount(mk, minlength=n_markers))) if mk.size else 0
-    if n_colours < MIN_POINTS_PATTERN:
-        reason = f"{n_colours} marker colours seen, the fit needs {MIN_POINTS_PATTERN}"
-        return CandidateFit(np.full(3, np.nan), math.nan, none, 0, False, reason, False, 0)
     if prior is not None:
         p = np.asarray(prior, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"prior must be a finite (x, y, psi), got {prior!r}")
-        state, rms, sel = _refine(p, cands, gate + track_allowance, gate, n_markers, visible, biased, min_inliers)
-        n_in = int(np.count_nonzero(sel >= 0))
-        near = math.hypot(state[0] - p[0], state[1] - p[1]) <= track_allowance * max(math.hypot(p[0], p[1]), 1.0)
-        if math.isfinite(rms) and (n_in >= min_inliers or n_in == MIN_POINTS_PATTERN and near):
-            return CandidateFit(state, rms, sel, n_in, True, "", False, 0)
-    return _acquire(cands, n_markers, bearing_std, weight, min_inliers, max_hypotheses, prior, visible, biased)
 
 
 def _acquire(

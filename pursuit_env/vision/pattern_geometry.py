@@ -48,9 +48,21 @@ def _jacobian_at(
 
 
 def bearing_jacobian(state: NDArray[np.float64], mxy: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Jacobian (N, 3) in (x, y, psi) of the bearings of markers at body top-view points (N, 2) (`marker_bearings`)."""
-    X, Y, c, s = _marker_positions(state, mxy)
-    return _jacobian_at(X, Y, c, s, mxy)
+    """Jacobian (N, 3) in (x, y, psi) of the bearings of markers at body top-view points (N, 2) (`marker_bearings`):
+    `_jacobian_at` at `_marker_positions`, marker by marker on Python floats (a pattern has a handful of markers:
+    numpy's per-call cost would dominate), the same operations in the same order."""
+    x, y, psi = (float(v) for v in state)
+    c, s = math.cos(psi), math.sin(psi)
+    rows = []
+    for a, b in np.asarray(mxy, dtype=float).tolist():
+        X, Y = x + a * s + b * c, y - a * c + b * s
+        d2 = X * X + Y * Y
+        if d2 == 0.0:  # a marker at the camera: the array form's 0/0
+            rows.append((math.nan, math.nan, math.nan))
+            continue
+        dX, dY = Y / d2, -X / d2
+        rows.append((dX, dY, dX * (a * c - b * s) + dY * (a * s + b * c)))
+    return np.array(rows, dtype=float).reshape(-1, 3)
 
 
 def _residuals_and_jacobian(

@@ -143,18 +143,20 @@ class PatternPoseEstimator:
         visible: Visibility | None = None,
         biased: NDArray[np.bool_] | None = None,
         track: bool = True,
+        check: bool = True,
     ) -> EstimateResult:
         """Evader position (camera frame) from candidate blobs with distractors among them (`robust_pattern_fit`):
         ``marker`` (M,) the colour class of each candidate, ``bearings`` (M,) its bearing, and as in
         `robust_pattern_fit` the blob ``weight``, the ``elevations`` with the markers' heights ``markers_z``, the
         body's self-occlusion ``visible`` and the ``biased`` candidates. Tracks from ``prior`` (the pose predicted
         for this frame) or, without one and with ``track``, from the last accepted pose; acquires otherwise or
-        when tracking fails. The accepted fit's choice of candidate per marker is ``last_fit.assignment``."""
+        when tracking fails. The accepted fit's choice of candidate per marker is ``last_fit.assignment``. ``check``:
+        as in `robust_pattern_fit` (False skips the validation of the inputs)."""
         if prior is None and track:
             prior = self._last
         fit = robust_pattern_fit(
             marker, bearings, self.markers_xy, self.bearing_std, prior, weight=weight, elevations=elevations,
-            markers_z=markers_z, visible=visible, biased=biased,
+            markers_z=markers_z, visible=visible, biased=biased, check=check,
         )
         self.last_fit = fit
         if not fit.ok:
@@ -168,17 +170,6 @@ class PatternPoseEstimator:
 
 def _failed(m: int, reason: str, err: float = math.nan) -> EstimateResult:
     return EstimateResult(math.nan, math.nan, math.nan, math.nan, math.nan, err, m, False, reason, False)
-
-
-__all__ = [
-    "MIN_POINTS_PATTERN",
-    "CandidateFit",
-    "PatternPoseEstimator",
-    "fit_pose",
-    "marker_bearings",
-    "minimal_poses",
-    "robust_pattern_fit",
-]
 
 
 __all__ = [
