@@ -542,6 +542,7 @@ def _gained_to_odometry(
         ]
     )
     M = np.array([[s, c], [-c, s]])  # reduced (x right, y forward) -> odometry, as _to_odometry
-    R = (M @ T) @ cov @ (M @ T).T
-    off = 0.5 * (R[0, 1] + R[1, 0])
-    return float(R[0, 0]), float(off), float(off), float(R[1, 1])
+    MT = M @ T
+    (r00, r01), (r10, r11) = (MT @ cov @ MT.T).tolist()
+    off = 0.5 * (r01 + r10)
+    return r00, off, off, r11
