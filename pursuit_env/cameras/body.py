@@ -242,8 +242,33 @@ class BodySurface:
             raise ValueError(f"min_cos must lie in [-1, 1), got {min_cos!r}")
         return self._visible(C, min_cos)
 
+    @cached_property
+    def _marker_faces(self) -> tuple[tuple[float, float, float, tuple[tuple[float, float, float], ...]], ...]:
+        """Per marker, its position and the outward normals of the faces it lies on, as Python floats (`_facing`)."""
+        normals = self._normals.tolist()
+        return tuple(
+            (px, py, pz, tuple(tuple(normals[s][f]) for s, f in zip(*np.nonzero(on), strict=True)))
+            for (px, py, pz), on in zip(self.points.tolist(), self._on_face, strict=True)
+        )
+
+    def _facing(self, cx: float, cy: float, cz: float) -> np.ndarray:
+        """Rule (a) for one camera centre, in scalar arithmetic: the same products and sums, in the same order, as
+        `_visible`'s einsum (so the same signs; tested), without numpy's per-call cost on 9 markers."""
+        out = []
+        for px, py, pz, faces in self._marker_faces:
+            dx, dy, dz = cx - px, cy - py, cz - pz
+            seen = False
+            for a, b, c in faces:
+                if dx * a + dy * b + dz * c > 0.0:
+                    seen = True
+                    break
+            out.append(seen)
+        return np.array(out, dtype=bool)
+
     def _visible(self, C: np.ndarray, min_cos: float) -> np.ndarray:
         """`visible_from` on checked arguments (the per-frame path of `MarkerPattern.visible_markers`)."""
+        if len(self.solids) == 1 and min_cos == 0.0 and C.shape == (3,):
+            return self._facing(*C.tolist())  # one convex solid: rule (a) decides (below)
         D = C[..., None, :] - self.points  # (..., N, 3): marker -> camera
         nd = np.einsum("...nd,sfd->...nsf", D, self._normals)  # (..., N, S, F)
         # (a) a face the marker lies on turned towards the camera

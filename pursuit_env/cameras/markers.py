@@ -320,7 +320,7 @@ class MarkerPattern:
             # the project's own camera models return a rotation (tested): skip the checks, once per frame
             Mc, tc = camera.camera_frame_transform(pursuer_pose)
             centre = (-tc @ Mc.T - t) @ M.T
-            if np.isfinite(centre).all():
+            if all(math.isfinite(c) for c in centre.tolist()):
                 return self.surface._visible(centre, 0.0)
         centre = (camera_center_world(camera, pursuer_pose) - t) @ M.T  # world -> body frame
         return self.surface.visible_from(centre, min_cos=min_cos)

@@ -28,6 +28,7 @@ On the 65 deg default camera the image edge at mid-height shows the ray the idea
 farther out, a corner 37.6 px (9.4 %); the half field of view grows to 66.1 deg. A stronger k1 = -0.05 folds
 over (the distorted radius peaks at 1.72) before this wide camera's edge column (distorted radius 2.14)."""
 _NEWTON_STEPS = 60  # safeguarded Newton on the distorted radius: <= 5 steps for the tested cameras
+_SCALAR_POINTS = 32  # up to this many points undistort in scalar arithmetic (`_undistort_small`): fewer calls
 
 
 def _check_positive_int(name: str, value: int) -> None:
@@ -129,15 +130,6 @@ def observe(camera: Camera, points_world: np.ndarray, pursuer_pose: np.ndarray) 
     return CameraObservation(pixels, camera.bearing(P), visible)
 
 
-_PINHOLE_AXES = [0, 2, 1]  # heading frame (right, forward, up) -> camera frame (right, up, forward)
-
-
-def _inside_image(uv: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Mask (...,) of pixels (..., 2) inside the image."""
-    # Pixel (i, j) covers [i - 0.5, i + 0.5): the image spans [-0.5, width - 0.5).
-    return np.all((uv >= -0.5) & (uv < (width - 0.5, height - 0.5)), axis=-1)
-
-
 @dataclass(frozen=True)
 class PinholeCamera:
     """Conventional camera looking along the heading (Fig. 3b).
@@ -221,6 +213,28 @@ class PinholeCamera:
             return math.inf
         return fold * (1.0 + self.k1 * fold**2 + self.k2 * fold**4)
 
+    @cached_property
+    def _radial(self) -> tuple[float, float, float]:
+        """(k1, k2, fold_radius) as Python floats, as `_undistort_radius` takes them."""
+        return float(self.k1), float(self.k2), self.fold_radius
+
+    @cached_property
+    def _fold2(self) -> float:
+        return self.fold_radius**2
+
+    @cached_property
+    def _pixel_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-axis factors of `project`: (fx, -fy), (u0, v0) and the image's upper bound (width - 0.5,
+        height - 0.5), read-only."""
+        arrays = (
+            np.array([self.fx, -self.fy]),
+            np.array([self.u0, self.v0]),
+            np.array([self.width - 0.5, self.height - 0.5]),
+        )
+        for a in arrays:
+            a.flags.writeable = False
+        return arrays
+
     @property
     def max_distorted_radius(self) -> float:
         """Distorted normalized radius of the image's farthest corner (pixel edges, not centres)."""
@@ -250,6 +264,8 @@ class PinholeCamera:
             raise ValueError(f"normalized coordinates must have shape (..., 2), got {xy_d.shape}")
         if not self.is_distorted:
             return xy_d.copy()
+        if xy_d.size <= 2 * _SCALAR_POINTS:
+            return _undistort_small(xy_d.reshape(-1, 2).tolist(), *self._radial).reshape(xy_d.shape)
         rd = np.sqrt(np.einsum("...i,...i->...", xy_d, xy_d))
         r = _undistort_radius(rd, float(self.k1), float(self.k2), self.fold_radius)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -259,6 +275,10 @@ class PinholeCamera:
     def pixel_to_normalized(self, pixels: np.ndarray) -> np.ndarray:
         """Ideal normalized coordinates (X_c/Z_c, Y_c/Z_c) (..., 2) of the rays through pixels (..., 2)."""
         px = _as_pixels(pixels)
+        if self.is_distorted and px.size <= 2 * _SCALAR_POINTS:
+            u0, v0, fx, fy = self.u0, self.v0, self.fx, self.fy
+            xy = [((u - u0) / fx, (v0 - v) / fy) for u, v in px.reshape(-1, 2).tolist()]
+            return _undistort_small(xy, *self._radial).reshape(px.shape)
         xy = np.stack(((px[..., 0] - self.u0) / self.fx, (self.v0 - px[..., 1]) / self.fy), axis=-1)
         return self.undistort_normalized(xy)
 
@@ -308,9 +328,15 @@ class PinholeCamera:
         return math.atan(xd)
 
     def camera_frame_transform(self, pursuer_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, t) with ``to_camera_frame(P, pursuer_pose) = P @ M + t``."""
-        M, t = heading_frame_transform(pursuer_pose, self.mount_offset, self.height_above_ground)
-        return M[:, _PINHOLE_AXES], t[_PINHOLE_AXES]
+        """(M, t) with ``to_camera_frame(P, pursuer_pose) = P @ M + t``: `heading_frame_transform`'s with its
+        columns in the camera frame's order (right, up, forward), built directly."""
+        xp, yp, theta = _as_pose(pursuer_pose)
+        c, s = math.cos(theta), math.sin(theta)
+        cx, cy = xp + self.mount_offset * c, yp + self.mount_offset * s
+        # Column-major, as the column selection M[:, [0, 2, 1]] this replaces gave it: the matmuls it takes part in
+        # (BLAS) may round differently for another memory layout
+        M = np.array([[s, -c, 0.0], [0.0, 0.0, 1.0], [c, s, 0.0]]).T
+        return M, np.array([cy * c - cx * s, -self.height_above_ground, -(cx * c + cy * s)])
 
     def to_camera_frame(self, points_world: np.ndarray, pursuer_pose: np.ndarray) -> np.ndarray:
         """World points (..., 3) -> camera frame (X_c right, Y_c up, Z_c forward)."""
@@ -327,12 +353,18 @@ class PinholeCamera:
         inv = np.divide(1.0, Z, out=np.full(Z.shape, np.nan), where=front)
         uv = P[..., :2] * inv[..., None]
         if self.is_distorted:
-            s = uv[..., 0] * uv[..., 0] + uv[..., 1] * uv[..., 1]
-            front &= s < self.fold_radius**2  # NaN (behind) compares False
+            x, y = uv[..., 0], uv[..., 1]
+            s = x * x + y * y
+            front &= s < self._fold2  # NaN (behind) compares False
             uv *= np.where(front, 1.0 + s * (self.k1 + self.k2 * s), np.nan)[..., None]
-        uv *= (self.fx, -self.fy)
-        uv += (self.u0, self.v0)
-        return uv, front & _inside_image(uv, self.width, self.height)
+        focal, centre, upper = self._pixel_map
+        uv *= focal
+        uv += centre
+        # pixel (i, j) covers [i - 0.5, i + 0.5): the image spans [-0.5, width - 0.5)
+        inside = (uv >= -0.5) & (uv < upper)
+        front &= inside[..., 0]
+        front &= inside[..., 1]
+        return uv, front
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray:
         """Top-view bearing t = atan2(X_c, Z_c) of camera-frame points."""
@@ -417,6 +449,81 @@ def _undistort_radius(rd: np.ndarray, k1: float, k2: float, fold: float) -> np.n
     return np.where(rd < reach, r, np.nan)
 
 
+def _undistort_small(
+    xy_d: list[tuple[float, float]] | list[list[float]], k1: float, k2: float, fold: float
+) -> np.ndarray:
+    """`PinholeCamera.undistort_normalized` of a few points (n, 2), given as Python floats, in scalar arithmetic:
+    the same operations in the same order as `_undistort_radius` and its caller, so the same bits (tested), without
+    the per-call cost of numpy on tiny arrays. Returns a float array (n, 2)."""
+    rd = [math.sqrt(x * x + y * y) for x, y in xy_d]
+    r = _undistort_radius_small(rd, k1, k2, fold)
+    out = []
+    for (x, y), d, ri in zip(xy_d, rd, r, strict=True):
+        ratio = ri / d if d > 0.0 else 1.0
+        out.append((x * ratio, y * ratio))
+    return np.array(out, dtype=float).reshape(len(out), 2)
+
+
+def _undistort_radius_small(rd: list[float], k1: float, k2: float, fold: float) -> list[float]:
+    """`_undistort_radius` on a list, in scalar arithmetic (bit for bit: see `_undistort_small`).
+
+    Points beyond the model's reach (NaN and infinite radii among them) come out NaN whatever their iterates
+    would be, so only the others iterate; like the array version, every one of them takes the same number of
+    steps (until all have converged), since a converged iterate can still move by an ulp."""
+    nan = math.nan
+    out = [nan] * len(rd)
+    active: list[int] = []
+    his: list[float] = []
+    if math.isfinite(fold):
+        s = fold * fold
+        reach = fold * (1.0 + s * (k1 + k2 * s))
+        for i, d in enumerate(rd):
+            if d < reach:
+                active.append(i)
+                his.append(fold)
+    else:
+        for i, d in enumerate(rd):
+            if d < math.inf:  # finite (NaN compares False): the bracket's growth, per point
+                h = max(2.0 * d, 1.0)
+                for _ in range(200):
+                    s = h * h
+                    if not h * (1.0 + s * (k1 + k2 * s)) < d:
+                        break
+                    h = 2.0 * h
+                active.append(i)
+                his.append(h)
+    if not active:
+        return out
+    targets = [rd[i] for i in active]
+    los = [0.0] * len(active)
+    rs = [d if d <= h else h for d, h in zip(targets, his, strict=True)]  # np.clip(rd, 0, hi) for rd >= 0
+    c3, c5 = 3.0 * k1, 5.0 * k2
+    for _ in range(_NEWTON_STEPS):
+        done = True
+        for j, d in enumerate(targets):
+            r = rs[j]
+            s = r * r
+            g = r * (1.0 + s * (k1 + k2 * s)) - d
+            if g < 0.0:
+                los[j] = r
+            elif g > 0.0:
+                his[j] = r
+            lo, hi = los[j], his[j]
+            den = 1.0 + s * (c3 + c5 * s)
+            # a zero derivative makes the array version's step infinite or NaN, outside the bracket: bisect
+            new = r - g / den if den != 0.0 else nan
+            if not lo <= new <= hi:
+                new = 0.5 * (lo + hi)
+            if not abs(new - r) <= 1e-15 * max(r, 1.0):
+                done = False
+            rs[j] = new
+        if done:
+            break
+    for i, r in zip(active, rs, strict=True):
+        out[i] = r
+    return out
+
+
 @dataclass(frozen=True)
 class OmnidirectionalCamera:
     """Upward-looking central catadioptric camera, unified sphere model (Geyer-Daniilidis; Fig. 3a).
@@ -490,14 +597,32 @@ class OmnidirectionalCamera:
         norm = np.sqrt(np.einsum("...i,...i->...", P, P))
         with np.errstate(divide="ignore", invalid="ignore"):
             pz = P[..., 2] / norm
-            k = self.gamma / (norm * (pz + self.xi))
-        ok = (norm > 0.0) & (pz + self.xi > 0.0)
+            shifted = pz + self.xi
+            k = self.gamma / (norm * shifted)
+        ok = norm > 0.0
+        ok &= shifted > 0.0
         k = np.where(ok, k, np.nan)
-        u = self.u0 + k * P[..., 0]
-        v = self.v0 - k * P[..., 1]
-        sin_lo, sin_hi = math.sin(self.min_elevation), math.sin(self.max_elevation)
-        uv = np.stack((u, v), axis=-1)
-        return uv, ok & (pz >= sin_lo) & (pz <= sin_hi) & _inside_image(uv, self.width, self.height)
+        uv = np.empty(P.shape[:-1] + (2,))
+        u, v = uv[..., 0], uv[..., 1]
+        np.multiply(k, P[..., 0], out=u)
+        u += self.u0
+        np.multiply(k, P[..., 1], out=v)
+        np.subtract(self.v0, v, out=v)
+        sin_lo, sin_hi, upper = self._limits
+        ok &= pz >= sin_lo
+        ok &= pz <= sin_hi
+        inside = (uv >= -0.5) & (uv < upper)  # as the pinhole's
+        ok &= inside[..., 0]
+        ok &= inside[..., 1]
+        return uv, ok
+
+    @cached_property
+    def _limits(self) -> tuple[float, float, np.ndarray]:
+        """`project`'s bounds: the sines of the mirror's elevation range and the image's upper bound
+        (width - 0.5, height - 0.5) (read-only)."""
+        upper = np.array([self.width - 0.5, self.height - 0.5])
+        upper.flags.writeable = False
+        return math.sin(self.min_elevation), math.sin(self.max_elevation), upper
 
     def bearing(self, points_cam: np.ndarray) -> np.ndarray:
         """Top-view bearing t = atan2(x_m, y_m) of mirror-frame points."""

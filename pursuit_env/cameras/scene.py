@@ -53,6 +53,13 @@ _CAP_POINTS = 5  # polygon points inside each round end of a streak: 30 deg step
 _MIN_STREAK_PX = 1.0 / _ONE  # shorter paths are drawn as still discs
 _SPEC_LO = np.array([-_COORD_LIMIT * _ONE, -_COORD_LIMIT * _ONE, -np.inf, 0.0, 0.0, 0.0])
 _SPEC_HI = np.array([_COORD_LIMIT * _ONE, _COORD_LIMIT * _ONE, np.inf, 255.0, 255.0, 255.0])
+_ACROSS = np.array([-1.0, 1.0])  # (dx, dy) -> (-dy, dx) after swapping: the normal to a motion direction
+
+
+def _clip(a: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
+    """``np.clip(a, lo, hi, out=a)`` (NaN stays NaN) without np.clip's Python-level dispatch; returns `a`."""
+    np.maximum(a, lo, out=a)
+    return np.minimum(a, hi, out=a)
 
 
 class DistractorLayout(NamedTuple):
@@ -124,8 +131,11 @@ class SceneRenderer:
             wavelength = field_rng.uniform(4.0, 10.0, 3)
             k = (2.0 * math.pi / wavelength)[:, None] * np.column_stack((np.cos(angle), np.sin(angle)))
             self._field = (np.ascontiguousarray(k.T), field_rng.uniform(0.0, 2.0 * math.pi, 3))
+            kx, ky = self._field[0].tolist()
+            self._field_terms = tuple(zip(kx, ky, self._field[1].tolist(), strict=True))
         else:
             self._field = None
+            self._field_terms = ()
         self.distractors = self._draw_distractors(layout_rng)
         self._n_distractors = len(self.distractors.radii)
         self._distractor_xy = self.distractors.positions[:, :2]
@@ -151,8 +161,7 @@ class SceneRenderer:
 
     def _illumination_at(self, x: float, y: float) -> float:
         """`illumination` of one point, in scalar arithmetic (the evader's markers share their centre's)."""
-        (kx, ky), phase = self._field[0], self._field[1]
-        s = sum(math.cos(a * x + b * y + c) for a, b, c in zip(kx.tolist(), ky.tolist(), phase.tolist(), strict=True))
+        s = sum(math.cos(a * x + b * y + c) for a, b, c in self._field_terms)
         return 1.0 + self.config.shading * s / 3.0
 
     def _draw_distractors(self, rng: np.random.Generator) -> DistractorLayout:
@@ -279,12 +288,10 @@ class SceneRenderer:
             ch, sh = math.cos(half), math.sin(half)
             C = np.array([float(pursuer_pose[0]), float(pursuer_pose[1]), 0.0])
             R3 = np.array(
-                [
-                    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-                    [[ch, sh, 0.0], [-sh, ch, 0.0], [0.0, 0.0, 1.0]],
-                    [[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, 1.0]],
-                ]
-            )
+                (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+                + (ch, sh, 0.0, -sh, ch, 0.0, 0.0, 0.0, 1.0)
+                + (ch, -sh, 0.0, sh, ch, 0.0, 0.0, 0.0, 1.0)
+            ).reshape(3, 3, 3)
             M3 = R3 @ Mc
             P3 = Pw @ M3
             P3 += (C @ Mc + tc - C @ M3)[:, None, :]
@@ -294,7 +301,8 @@ class SceneRenderer:
         else:
             pixels, vis = cam.project(Pc)
         if D:  # render.marker_radii_px for the markers, the same clipped scaling for the distractors
-            radii = np.clip(self._physical_radii * cam.pixel_scale(Pc), MIN_RADIUS_PX, MAX_RADIUS_PX)
+            radii = self._physical_radii * cam.pixel_scale(Pc)
+            _clip(radii, MIN_RADIUS_PX, MAX_RADIUS_PX)
         else:
             radii = marker_radii_px(cam, pattern, Pc)
         if visible is not None:
@@ -345,9 +353,9 @@ class SceneRenderer:
                 pr = math.pi * rads
                 factor = np.where(ok, factor * pr / (pr + 2.0 * length), factor)  # the still disc's sum
                 rd = seg * (rads / length)[:, None]
-                basis = np.concatenate((ends[0], ends[1], rd, rd[:, ::-1] * (-1.0, 1.0)), axis=1).reshape(K, 4, 2)
-                fixed = np.rint(np.clip(_CAPSULE @ basis, -_COORD_LIMIT * _ONE, _COORD_LIMIT * _ONE))
-                fixed = fixed.astype(np.int32)
+                basis = np.concatenate((ends[0], ends[1], rd, rd[:, ::-1] * _ACROSS), axis=1).reshape(K, 4, 2)
+                fixed = _CAPSULE @ basis
+                fixed = np.rint(_clip(fixed, -_COORD_LIMIT * _ONE, _COORD_LIMIT * _ONE), out=fixed).astype(np.int32)
                 polys = list(fixed) if ok.all() else [p if k else None for p, k in zip(fixed, ok.tolist(), strict=True)]
         # one fixed-point conversion for everything cv2 draws: centre (1/256 px), radius (1/256 px), BGR
         spec = np.empty((K, 6))
@@ -356,7 +364,7 @@ class SceneRenderer:
         spec[:, :3] *= _ONE
         color_index = self._color_index[order] if D else order
         np.multiply(self._colors[color_index], factor[:, None], out=spec[:, 3:])
-        np.clip(spec, _SPEC_LO, _SPEC_HI, out=spec)
+        _clip(spec, _SPEC_LO, _SPEC_HI)
         for (cu, cv, r, c0, c1, c2), poly in zip(np.rint(spec).astype(np.int64).tolist(), polys, strict=True):
             if poly is None:
                 cv2.circle(img, (cu, cv), r, (c0, c1, c2), -1, cv2.LINE_AA, _SHIFT)
