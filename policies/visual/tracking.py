@@ -311,7 +311,24 @@ class TrackingMixin:
         if faces is None:  # several solids (copies of the target, the hub): the line of sight matters too
             return self.pattern.surface.visible_from(np.array([cx, cy, self.camera.height_above_ground]))
         normals, on_face = faces
+        shown = _facing_markers(self._marker_faces(normals, on_face), cx, cy)
+        if shown is not None:
+            return shown
         return (on_face & ((np.array((cx, cy)) - self.pattern.body_points[:, :2]) @ normals.T > 0.0)).any(axis=1)
+
+    def _marker_faces(self, normals: np.ndarray, on_face: np.ndarray) -> list[tuple[float, float, list[list[float]]]]:
+        """Per marker its top-view body point and the normals of the side faces it lies on, as Python floats
+        (cached with ``_side_faces``)."""
+        cached = getattr(self, "_marker_faces_cache", None)
+        if cached is not None and cached[0] is normals:
+            return cached[1]
+        rows = normals.tolist()
+        faces = [
+            (bx, by, [rows[f] for f in np.flatnonzero(on).tolist()])
+            for (bx, by), on in zip(self.pattern.body_points[:, :2].tolist(), on_face, strict=True)
+        ]
+        self._marker_faces_cache = (normals, faces)
+        return faces
 
     def _side_faces(self) -> tuple[np.ndarray, np.ndarray] | None:
         """For a body of one convex prism (the single target), the outward normals (F, 2) of its side faces and
@@ -512,6 +529,25 @@ class TrackingMixin:
                 px, py = self.filter.position
                 Q = odometry_process_noise(u1, u2, self.dt, self.params.b, th, px - xp, py - yp, rel_var)
                 self.filter.add_position_noise(Q)
+
+
+def _facing_markers(faces: list[tuple[float, float, list[list[float]]]], cx: float, cy: float) -> np.ndarray | None:
+    """Whether each marker lies on a side face turned towards a camera at (cx, cy) (body frame), on Python floats;
+    None where a face is within rounding of edge-on, whose sign the array form's matrix product (possibly fused
+    multiply-adds) decides: the caller falls back to it, so the result is always the array form's."""
+    out = []
+    for bx, by, normals in faces:
+        dx, dy = cx - bx, cy - by
+        seen = False
+        for nx, ny in normals:
+            a, b = dx * nx, dy * ny
+            v = a + b
+            if abs(v) <= 1e-12 * (abs(a) + abs(b)):
+                return None
+            if v > 0.0:
+                seen = True
+        out.append(seen)
+    return np.array(out, dtype=bool)
 
 
 def _ill_conditioned(H: np.ndarray) -> bool:

@@ -121,3 +121,28 @@ def test_estimator_rejects_too_few_points() -> None:
         VisualPursuer(estimator="ransac")
     with pytest.raises(ValueError, match="intrinsics"):
         VisualPursuer("omnidirectional", intrinsics=(150.0, 320.0))
+
+
+def test_the_self_occlusion_test_on_floats_is_the_array_forms_and_falls_back_edge_on() -> None:
+    """`TrackingMixin._visible_markers` decides each face's sign on Python floats (`tracking._facing_markers`);
+    it must give the matrix product's answer everywhere, and hand a camera on a face's plane to it."""
+    from policies.visual.tracking import _facing_markers
+
+    vp = VisualPursuer("conventional", preset="robust")
+    normals, on_face = vp._side_faces()
+    body = vp.pattern.body_points[:, :2]
+    faces = vp._marker_faces(normals, on_face)
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        state = np.array([rng.uniform(-3, 3), rng.uniform(-1, 6), rng.uniform(-4, 4)])
+        x, y, psi = state
+        s, c = math.sin(psi), math.cos(psi)
+        centre = np.array((-x * s + y * c, -x * c - y * s))
+        expected = (on_face & ((centre - body) @ normals.T > 0.0)).any(axis=1)
+        np.testing.assert_array_equal(vp._visible_markers(state), expected)
+    # a camera in the plane of a face through one of its markers: within rounding of edge-on, no float answer
+    marker = int(np.flatnonzero(on_face.any(axis=1))[0])
+    face = int(np.flatnonzero(on_face[marker])[0])
+    along = np.array((-normals[face, 1], normals[face, 0]))
+    cx, cy = body[marker] + 3.0 * along
+    assert _facing_markers(faces, float(cx), float(cy)) is None
