@@ -17,9 +17,9 @@ from pursuit_env.vision.detection import (
     _GATE_FACTOR,
     MarkerDetector,
     _check_image,
+    _gate,
     _weighted_median,
     check_tracking_options,
-    gated_pixels,
 )
 
 DEFAULT_CANDIDATES_PER_MARKER = 6
@@ -68,65 +68,64 @@ def _candidate_region(
     is computed as `_detect_region` computes a class's: seeded at its brightest core (or, with ``robust_seed``,
     at the weighted median of its bright pixels), gated at 1.3 effective radii + 1.5 px.
     """
-    roi = image[y0:y1, x0:x1]
     # The saturation / value gates first, on the whole region (cv2): on a textured background the per-pixel
     # path below then sees only the few coloured pixels (the same pixels as _detect_region's, in the same order).
-    gated = gated_pixels(roi, detector)
+    gated = _gate(image[y0:y1, x0:x1], detector)
     if gated is None:
         return _no_candidates()
-    xy, lin, px = gated
-    label = detector.hue_lut.take(px[:, 0])
-    keep = label >= 0
-    if not keep.all():
-        xy, lin, px, label = xy[keep], lin[keep], px[keep], label[keep]
-    if label.size == 0:
-        return _no_candidates()
+    mask, xy, lin, hsv = gated
+    label = detector.class_lut[hsv[:, 0], hsv[:, 1]]
+    if label.min() < 0:  # pixels of no marker's hue or (`_gate`'s few others) too pale: out of the components too
+        keep = label >= 0
+        mask.reshape(-1)[lin[~keep]] = 0
+        xy, hsv, label = xy[keep], hsv[keep], label[keep]
+        if label.size == 0:
+            return _no_candidates()
     K = detector.n_markers
-    w = px[:, 2].astype(np.float64)
-    mask = np.zeros(roi.shape[:2], np.uint8)
-    mask.reshape(-1)[lin] = 1
-    n_comp, comp = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
-    key = comp.reshape(-1).take(lin) * K + label
-    # group index of each (component, class) pair, numbered in increasing key (np.unique's order, without the sort)
-    table = np.zeros(n_comp * K, np.intp)
-    table[key] = 1
-    keys = np.flatnonzero(table)
-    G = len(keys)
-    table[keys] = np.arange(G)
-    group = table.take(key)
-    x = xy[:, 0] + float(x0)
-    y = xy[:, 1] + float(y0)
-    peak = np.zeros(G)
+    xs, ys = xy[:, 0], xy[:, 1]
+    # The components in the pixels' bounding box (a third of a tracking window) from even offsets: cv2 labels in
+    # 2 x 2 blocks, so the same blocks in the same order give the window's labels, numbering included (tested).
+    bx, by = int(xs.min()) & ~1, int(ys[0]) & ~1
+    box = mask[by : int(ys[-1]) + 1, bx : int(xs.max()) + 1]
+    n_comp, comp = cv2.connectedComponents(box, connectivity=8, ltype=cv2.CV_32S)
+    # A blob is a (component, class) pair, binned by key = component * K + class: the bins in increasing key are
+    # the pairs in np.unique's order; empty bins stay empty (peak 1, weight 0) and are never found.
+    B = n_comp * K
+    bw = box.shape[1]
+    group = comp.reshape(-1).take(ys * bw + (xs - (by * bw + bx))) * K + label  # (ys - by) * bw + xs - bx: in the box
+    w = hsv[:, 2].astype(np.float64)
+    x = xs + float(x0)
+    y = ys + float(y0)
+    peak = np.ones(B)  # a gated pixel's V >= min_value >= 1: the occupied bins' peaks are their pixels'
     np.maximum.at(peak, group, w)
     if detector.robust_seed:
         bright = w >= 0.5 * peak[group]
-        sx = _weighted_median(group[bright], w[bright], x[bright], G)
-        sy = _weighted_median(group[bright], w[bright], y[bright], G)
+        sx = _weighted_median(group[bright], w[bright], x[bright], B)
+        sy = _weighted_median(group[bright], w[bright], y[bright], B)
     else:
         core = w == peak[group]
         gc = group[core]
-        n_core = np.bincount(gc, minlength=G)
-        sx = np.bincount(gc, x[core], G) / n_core
-        sy = np.bincount(gc, y[core], G) / n_core
-    W = np.bincount(group, w, G)
+        n_core = np.maximum(np.bincount(gc, minlength=B), 1)
+        sx = np.bincount(gc, x[core], B) / n_core
+        sy = np.bincount(gc, y[core], B) / n_core
+    W = np.bincount(group, w, B)
     gate = np.minimum(_GATE_FACTOR * np.sqrt(W / (np.pi * peak)) + 1.5, detector.gate_radius)
     near = (x - sx[group]) ** 2 + (y - sy[group]) ** 2 <= gate[group] ** 2
     if not near.all():
         group, w, x, y = group[near], w[near], x[near], y[near]
-        W = np.bincount(group, w, G)
+        W = np.bincount(group, w, B)
     found = np.flatnonzero(W >= detector.min_weight)
     if found.size == 0:
         return _no_candidates()
-    Wf = W[found]
-    px = np.column_stack((np.bincount(group, w * x, G)[found], np.bincount(group, w * y, G)[found])) / Wf[:, None]
-    marker = keys[found] % K
-    order = np.lexsort((-Wf, marker))
-    marker, px, Wf = marker[order], px[order], Wf[order]
-    radius = np.sqrt(Wf / (np.pi * peak[found][order]))
-    if per_marker < len(marker):
-        start = np.searchsorted(marker, marker, side="left")
-        keep = np.arange(len(marker)) - start < per_marker
-        marker, px, Wf, radius = marker[keep], px[keep], Wf[keep], radius[keep]
+    marker = found % K
+    order = np.lexsort((-W[found], marker))  # by class, then by decreasing weight
+    blob, marker = found[order], marker[order]
+    if per_marker < len(blob) and np.bincount(marker).max() > per_marker:
+        keep = np.arange(len(blob)) - np.searchsorted(marker, marker, side="left") < per_marker
+        blob, marker = blob[keep], marker[keep]
+    Wf = W[blob]
+    px = np.column_stack((np.bincount(group, w * x, B)[blob], np.bincount(group, w * y, B)[blob])) / Wf[:, None]
+    radius = np.sqrt(Wf / (np.pi * peak[blob]))
     return MarkerCandidates(marker, px, Wf, radius)
 
 
@@ -209,20 +208,26 @@ class CandidateTracker:
         return self._last.copy()
 
     def _window(self, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
-        live = self._age <= self.max_coast
-        if not live.any():
+        # Python floats over the K markers (a dozen numpy calls on K-vectors cost more), the same IEEE operations.
+        max_coast = self.max_coast
+        ages = self._age.tolist()
+        live = [k for k, age in enumerate(ages) if age <= max_coast]
+        if not live:
             return None
-        if not live.all() and self._since_full >= self.redetect_interval:
+        if len(live) < len(ages) and self._since_full >= self.redetect_interval:
             return None
-        steps = self._age[live] + 1
-        pred = self._last[live] + self._velocity[live] * steps[:, None]
-        lo, hi = pred.min(axis=0), pred.max(axis=0)
-        grow = self.search_radius * float(steps.max()) + self.detector.gate_radius + self.margin * float(
-            np.max(hi - lo)
-        )
+        last, velocity = self._last.tolist(), self._velocity.tolist()
+        px, py, steps = [], [], 0
+        for k in live:
+            step = ages[k] + 1
+            steps = max(steps, step)
+            px.append(last[k][0] + velocity[k][0] * step)
+            py.append(last[k][1] + velocity[k][1] * step)
+        lx, ly, hx, hy = min(px), min(py), max(px), max(py)
+        grow = self.search_radius * steps + self.detector.gate_radius + self.margin * max(hx - lx, hy - ly)
         H, W = shape[:2]
-        x0, y0 = max(int(lo[0] - grow), 0), max(int(lo[1] - grow), 0)
-        x1, y1 = min(math.ceil(hi[0] + grow) + 1, W), min(math.ceil(hi[1] + grow) + 1, H)
+        x0, y0 = max(int(lx - grow), 0), max(int(ly - grow), 0)
+        x1, y1 = min(math.ceil(hx + grow) + 1, W), min(math.ceil(hy + grow) + 1, H)
         if x1 <= x0 or y1 <= y0:
             return None
         return x0, y0, x1, y1
@@ -252,9 +257,11 @@ class CandidateTracker:
         pixels = np.asarray(pixels, dtype=float)
         if pixels.shape != self._last.shape:
             raise ValueError(f"pixels must have shape {self._last.shape}, got {pixels.shape}")
-        found = np.isfinite(pixels[:, 0])
-        consecutive = found & (self._age == 1)
-        self._velocity[consecutive] = pixels[consecutive] - self._last[consecutive]
-        self._velocity[found & ~consecutive] = 0.0
-        self._last[found] = pixels[found]
-        self._age[found] = 0
+        ages, last, velocity = self._age.tolist(), self._last.tolist(), self._velocity.tolist()
+        for k, (u, v) in enumerate(pixels.tolist()):  # K markers: Python floats, the same IEEE operations
+            if math.isfinite(u):
+                velocity[k] = [u - last[k][0], v - last[k][1]] if ages[k] == 1 else [0.0, 0.0]
+                last[k] = [u, v]
+                ages[k] = 0
+        self._last, self._velocity = np.array(last), np.array(velocity)
+        self._age = np.array(ages, np.int64)

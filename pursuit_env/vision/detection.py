@@ -29,6 +29,7 @@ HUE_TOLERANCE_FRACTION = 0.3
 """`MarkerDetector.from_pattern`'s hue tolerance as a fraction of the pattern's hue spacing (12 / 40)."""
 _GRAY_IMPLIED_VALUE = 5  # cv2's grey of (B, G, R) is >= 1 once max(B, G, R) >= 5 (its smallest weight, B's: 0.114)
 _GATE_FACTOR = 1.3  # gate radius = 1.3 * effective radius + 1.5 px: a disc's anti-aliased rim, a blob's tail
+_SUPERSET_SATURATION = 128  # from this min_saturation on, `_gate_superset` prefilters the region
 
 
 def _default_colors() -> tuple[tuple[int, int, int], ...]:
@@ -146,10 +147,10 @@ def _detect_region(
         # realistic frame 15 -> 0.7 ms). The same pixels in the same (row-major) order as the non-zero-grey path
         # below, which a max channel >= 5 implies; on a black background that path, which sees only the markers'
         # pixels, is ~10 % faster per frame, so a sparse sample of the region chooses.
-        gated = gated_pixels(roi, detector)
+        gated = _gate(roi, detector)  # its few pixels under the saturation gate fail class_lut's below
         if gated is None:
             return np.full((K, 2), np.nan), np.zeros(K)
-        xy, _, hsv = gated
+        _, xy, _, hsv = gated
     else:
         nz = cv2.findNonZero(cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
         if nz is None:
@@ -201,20 +202,65 @@ def gated_pixels(roi: np.ndarray, detector: MarkerDetector) -> tuple[np.ndarray,
     """The region's pixels that pass the detector's saturation and value gates, found on the whole region in cv2:
     their (x, y) (N, 2) in region coordinates, row-major, their flat indices into the region (N,) and their HSV_FULL
     values (N, 3); None for none."""
-    hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
-    nz = cv2.findNonZero(cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255)))
+    gated = _gate(roi, detector)
+    if gated is None:
+        return None
+    _, xy, lin, hsv = gated
+    passes = hsv[:, 1] >= detector.min_saturation
+    if not passes.all():
+        if not passes.any():
+            return None
+        xy, lin, hsv = xy[passes], lin[passes], hsv[passes]
+    return xy, lin, hsv
+
+
+def _gate(
+    roi: np.ndarray, detector: MarkerDetector
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The gates for callers that classify the pixels with `MarkerDetector.class_lut`: the mask of the region (uint8
+    0 / 255, writable) and, as `gated_pixels`, its pixels' (x, y), flat indices and HSV_FULL values. From a
+    `min_saturation` of `_SUPERSET_SATURATION` on, the mask is `_gate_superset`'s: every gated pixel and a few that
+    fail the saturation gate only, which class_lut rejects."""
+    roi = np.ascontiguousarray(roi)  # cv2 runs row by row on a strided view: the copy costs less than it saves
+    if detector.min_saturation < _SUPERSET_SATURATION:
+        hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV_FULL)
+        mask = cv2.inRange(hsv_roi, (0, detector.min_saturation, detector.min_value), (255, 255, 255))
+    else:
+        mask = _gate_superset(roi, detector.min_value)
+    nz = cv2.findNonZero(mask)
     if nz is None:
         return None
     xy = nz.reshape(-1, 2)
     lin = xy[:, 1] * roi.shape[1] + xy[:, 0]
-    return xy, lin, hsv_roi.reshape(-1, 3).take(lin, axis=0)
+    if detector.min_saturation < _SUPERSET_SATURATION:
+        return mask, xy, lin, hsv_roi.reshape(-1, 3).take(lin, axis=0)
+    # the HSV of those pixels only: cv2's HSV of a pixel does not depend on its neighbours (tested)
+    return mask, xy, lin, cv2.cvtColor(roi.reshape(-1, 3).take(lin, axis=0)[:, None], cv2.COLOR_BGR2HSV_FULL)[:, 0]
+
+
+def _gate_superset(roi: np.ndarray, min_value: int) -> np.ndarray:
+    """Mask (uint8 0 / 255) of a contiguous BGR region's pixels of max >= 2 min and max >= min_value, computed as
+    max - min >= max(min, min_value - min): a superset of those of HSV_FULL saturation >= 128 (cv2's implies
+    max >= 2 min) and V >= min_value, beside which it holds only colours of max = 2 min (saturation 127; every
+    colour checked in the tests). No hue, whose division the region's HSV computes for every pixel."""
+    # In planes of our own, in place: cv2's split into planes it allocates takes a full frame 1.4 ms, into these 0.08
+    b, g, r = cv2.split(roi, [np.empty(roi.shape[:2], np.uint8) for _ in range(3)])
+    v = cv2.max(b, g)
+    cv2.max(v, r, v)
+    cv2.min(b, g, b)
+    cv2.min(b, r, b)
+    cv2.subtract(v, b, g)
+    cv2.subtract(min_value, b, r)  # saturates at 0
+    cv2.max(r, b, r)
+    return cv2.compare(g, r, cv2.CMP_GE, r)
 
 
 def _mostly_lit(roi: np.ndarray) -> bool:
     """Whether most pixels of a sparse grid (every 8th row and column) over the region are not black."""
     sample = roi[::8, ::8]
     n = sample.shape[0] * sample.shape[1]
-    return n > 0 and 2 * np.count_nonzero(sample.any(axis=2)) > n
+    # the channels' OR: numpy's any over a length-3 axis is eight times slower
+    return n > 0 and 2 * np.count_nonzero(sample[..., 0] | sample[..., 1] | sample[..., 2]) > n
 
 
 def _weighted_median(label: np.ndarray, w: np.ndarray, v: np.ndarray, K: int) -> np.ndarray:
@@ -237,6 +283,8 @@ def _content_box(image: np.ndarray) -> tuple[int, int, int, int] | None:
     frame; the renderer draws only the markers, so the box is the pattern's.
     """
     H, W = image.shape[:2]
+    if image[0].any() and image[-1].any() and image[:, 0].any() and image[:, -1].any():
+        return 0, 0, W, H  # lit on all four borders (a realistic scene's background): the frame, without the scan
     flat = (
         image.reshape(H, W * 3) if image.flags.c_contiguous else np.ascontiguousarray(image).reshape(H, W * 3)
     )
@@ -329,18 +377,28 @@ class MarkerTracker:
         return self._last.copy()
 
     def _window(self, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
+        # Python floats over the K markers (numpy calls on K-vectors cost more), the same IEEE operations.
+        last, velocity = self._last.tolist(), self._velocity.tolist()
         if self._all_fresh:  # every marker seen in the previous frame (the common case): one step ahead
-            pred = self._last + self._velocity
+            px = [p[0] + d[0] for p, d in zip(last, velocity, strict=True)]
+            py = [p[1] + d[1] for p, d in zip(last, velocity, strict=True)]
             grow = self.search_radius + self.detector.gate_radius
-            (lx, ly), (hx, hy) = (pred.min(axis=0) - grow).tolist(), (pred.max(axis=0) + grow).tolist()
+            lx, ly, hx, hy = min(px) - grow, min(py) - grow, max(px) + grow, max(py) + grow
         else:
-            live = self._age <= self.max_coast
-            if not live.any():
+            ages = self._age.tolist()
+            live = [k for k, age in enumerate(ages) if age <= self.max_coast]
+            if not live:
                 return None
-            steps = self._age[live] + 1
-            pred = self._last[live] + self._velocity[live] * steps[:, None]
-            grow = (self.search_radius * steps + self.detector.gate_radius)[:, None]
-            (lx, ly), (hx, hy) = np.min(pred - grow, axis=0).tolist(), np.max(pred + grow, axis=0).tolist()
+            lo_x, lo_y, hi_x, hi_y = [], [], [], []
+            for k in live:
+                step = ages[k] + 1
+                grow = self.search_radius * step + self.detector.gate_radius
+                x, y = last[k][0] + velocity[k][0] * step, last[k][1] + velocity[k][1] * step
+                lo_x.append(x - grow)
+                lo_y.append(y - grow)
+                hi_x.append(x + grow)
+                hi_y.append(y + grow)
+            lx, ly, hx, hy = min(lo_x), min(lo_y), max(hi_x), max(hi_y)
         H, W = shape[:2]
         x0, y0 = max(int(lx), 0), max(int(ly), 0)
         x1, y1 = min(math.ceil(hx) + 1, W), min(math.ceil(hy) + 1, H)
