@@ -55,7 +55,12 @@ def test_continuous_away_from_the_barrier(r, phi):
         return
     v0 = float(game_value(*q))
     for d in ([1e-3, 0], [0, 1e-3], [-1e-3, 0], [0, -1e-3]):
-        assert abs(float(game_value(*(q + d))) - v0) < 0.01
+        step = abs(float(game_value(*(q + d))) - v0)
+        tenth = abs(float(game_value(*(q + 0.1 * np.array(d)))) - v0)
+        # continuous: the change shrinks with the step (a jump would not); the value's slope reaches ~10 s/l by
+        # Region I's barrier's end (e.g. 10.3 at (0.540, 1.066)), so no fixed small bound holds everywhere
+        assert tenth <= 0.15 * step + 1e-4  # (+ 1e-4 s: a near-stationary point, where curvature rules)
+        assert step < 0.05
 
 
 def test_value_jumps_across_the_barrier():
