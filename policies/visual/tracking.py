@@ -311,24 +311,15 @@ class TrackingMixin:
         if faces is None:  # several solids (copies of the target, the hub): the line of sight matters too
             return self.pattern.surface.visible_from(np.array([cx, cy, self.camera.height_above_ground]))
         normals, on_face = faces
-        shown = _facing_markers(self._marker_faces(normals, on_face), cx, cy)
+        shown = _facing_markers(self._marker_faces(), cx, cy)
         if shown is not None:
             return shown
         return (on_face & ((np.array((cx, cy)) - self.pattern.body_points[:, :2]) @ normals.T > 0.0)).any(axis=1)
 
-    def _marker_faces(self, normals: np.ndarray, on_face: np.ndarray) -> list[tuple[float, float, list[list[float]]]]:
+    def _marker_faces(self) -> list[tuple[float, float, list[list[float]]]]:
         """Per marker its top-view body point and the normals of the side faces it lies on, as Python floats
-        (cached with ``_side_faces``)."""
-        cached = getattr(self, "_marker_faces_cache", None)
-        if cached is not None and cached[0] is normals:
-            return cached[1]
-        rows = normals.tolist()
-        faces = [
-            (bx, by, [rows[f] for f in np.flatnonzero(on).tolist()])
-            for (bx, by), on in zip(self.pattern.body_points[:, :2].tolist(), on_face, strict=True)
-        ]
-        self._marker_faces_cache = (normals, faces)
-        return faces
+        (`_facing_markers`; made and cached with ``_side_faces``, which must have returned faces)."""
+        return self._faces_cache[2]
 
     def _side_faces(self) -> tuple[np.ndarray, np.ndarray] | None:
         """For a body of one convex prism (the single target), the outward normals (F, 2) of its side faces and
@@ -338,14 +329,19 @@ class TrackingMixin:
         if cached is not None and cached[0] is self.pattern:
             return cached[1]
         solids = self.pattern.body_solids_local
-        faces = None
+        faces, floats = None, None
         if len(solids) == 1:
             V = np.asarray(solids[0].polygon, dtype=float)
             e = np.roll(V, -1, axis=0) - V  # edge i: vertex i -> i + 1, counter-clockwise
             normals = np.column_stack((e[:, 1], -e[:, 0])) / np.linalg.norm(e, axis=1)[:, None]
             offset = np.einsum("pfd,fd->pf", self.pattern.body_points[:, None, :2] - V[None], normals)
             faces = (normals, np.abs(offset) < SURFACE_TOLERANCE)
-        self._faces_cache = (self.pattern, faces)
+            rows = normals.tolist()
+            floats = [
+                (bx, by, [rows[f] for f in np.flatnonzero(on).tolist()])
+                for (bx, by), on in zip(self.pattern.body_points[:, :2].tolist(), faces[1], strict=True)
+            ]
+        self._faces_cache = (self.pattern, faces, floats)
         return faces
 
     def _body_occludes(self) -> bool:

@@ -131,7 +131,7 @@ def test_the_self_occlusion_test_on_floats_is_the_array_forms_and_falls_back_edg
     vp = VisualPursuer("conventional", preset="robust")
     normals, on_face = vp._side_faces()
     body = vp.pattern.body_points[:, :2]
-    faces = vp._marker_faces(normals, on_face)
+    faces = vp._marker_faces()
     rng = np.random.default_rng(3)
     for _ in range(3000):
         state = np.array([rng.uniform(-3, 3), rng.uniform(-1, 6), rng.uniform(-4, 4)])
